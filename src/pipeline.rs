@@ -81,13 +81,9 @@ pub fn train_shape(
     settings: &TrainSettings,
     observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<Trained> {
-    settings.validate()?;
     let data = set.training_data(settings.points_per_demo)?;
-    let flow = settings.build_flow(2)?;
     // Normalised demonstrations all end at the origin: the target is x* = 0.
-    let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0])?;
-    let report = diffeo_ds::train(&mut ds, &data, None, &settings.train_config(), observer)
-        .context("training")?;
+    let (ds, report) = train_ds(&data, &[0.0, 0.0], settings, observer)?;
     Ok(Trained {
         model: SavedModel {
             ds,
@@ -95,6 +91,53 @@ pub fn train_shape(
         },
         report,
     })
+}
+
+/// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`.
+///
+/// # Errors
+/// Invalid settings, a target of the wrong dimension, divergence.
+pub fn train_ds(
+    data: &TrainingData,
+    target: &[f64],
+    settings: &TrainSettings,
+    observer: impl FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<(DiffeoDs, TrainReport)> {
+    settings.validate()?;
+    let d = target.len();
+    let flow = settings.build_flow(d)?;
+    let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(d), target.to_vec())?;
+    let report = diffeo_ds::train(&mut ds, data, None, &settings.train_config(), observer)
+        .context("training")?;
+    Ok((ds, report))
+}
+
+/// Rolls a 2-D model out from `start` with `steps` explicit Euler steps of `dt` (the evaluation
+/// protocol); the result has `steps + 1` states.
+///
+/// # Errors
+/// A failed or early-stopped rollout.
+pub fn rollout_2d(ds: &DiffeoDs, start: [f64; 2], dt: f64, steps: usize) -> Result<Vec<[f64; 2]>> {
+    let path = ds
+        .rollout(
+            &start,
+            &RolloutConfig {
+                mode: JacobianMode::Tangent,
+                ..RolloutConfig::euler(dt, steps)
+            },
+        )
+        .context("rolling out the model")?;
+    let repro: Vec<[f64; 2]> = (0..path.len())
+        .map(|i| [path.state(i)[0], path.state(i)[1]])
+        .collect();
+    if repro.len() != steps + 1 {
+        bail!(
+            "rollout stopped after {} of {} states",
+            repro.len(),
+            steps + 1
+        );
+    }
+    Ok(repro)
 }
 
 /// Metrics of one reproduction against its demonstration.
@@ -227,25 +270,7 @@ pub fn evaluate(ds: &DiffeoDs, set: &ShapeSet) -> Result<Evaluation> {
     for demo in &set.normalized.data.demos {
         let steps = demo.pos.len() - 1;
         dt_used = demo.dt;
-        let path = ds
-            .rollout(
-                &demo.pos[0],
-                &RolloutConfig {
-                    mode: JacobianMode::Tangent,
-                    ..RolloutConfig::euler(demo.dt, steps)
-                },
-            )
-            .context("rolling out the model")?;
-        let repro: Vec<[f64; 2]> = (0..path.len())
-            .map(|i| [path.state(i)[0], path.state(i)[1]])
-            .collect();
-        if repro.len() != demo.pos.len() {
-            bail!(
-                "rollout stopped after {} of {} states",
-                repro.len(),
-                demo.pos.len()
-            );
-        }
+        let repro = rollout_2d(ds, demo.pos[0], demo.dt, steps)?;
         per_demo.push(DemoMetrics::score(&demo.pos, &repro)?);
         demos.push(demo.pos.clone());
         repros.push(repro);
@@ -273,10 +298,17 @@ pub fn evaluate(ds: &DiffeoDs, set: &ShapeSet) -> Result<Evaluation> {
     })
 }
 
-/// `rollouts.csv`: `demo,step,demo_x,demo_y,repro_x,repro_y` in model units, full precision.
+/// `rollouts.csv`: `demo,step,demo_x,demo_y,repro_x,repro_y` in model units, full precision;
+/// `demo` is the demonstration's index in the file.
 pub fn rollouts_csv(eval: &Evaluation) -> String {
+    let ids: Vec<usize> = (0..eval.demos.len()).collect();
+    rollouts_csv_of(&ids, &eval.demos, &eval.repros)
+}
+
+/// [`rollouts_csv`] for any demonstrations and reproductions, `ids[k]` naming pair k.
+pub fn rollouts_csv_of(ids: &[usize], demos: &[Vec<[f64; 2]>], repros: &[Vec<[f64; 2]>]) -> String {
     let mut s = String::from("demo,step,demo_x,demo_y,repro_x,repro_y\n");
-    for (k, (d, r)) in eval.demos.iter().zip(&eval.repros).enumerate() {
+    for ((k, d), r) in ids.iter().zip(demos).zip(repros) {
         for (i, (p, q)) in d.iter().zip(r).enumerate() {
             s.push_str(&format!(
                 "{k},{i},{:?},{:?},{:?},{:?}\n",

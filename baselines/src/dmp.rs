@@ -8,7 +8,8 @@
 //! - forcing term f(s) = k · s · Σᵢ ψᵢ(s) wᵢ / Σᵢ ψᵢ(s), ψᵢ(s) = exp(−hᵢ (s − cᵢ)²),
 //!   with k = (g − y₀) / (g_demo − y₀,demo) the spatial scaling of Ijspeert et al. (k = 1 when
 //!   reproducing the demonstration, and k = 1 in a dimension whose demonstrated amplitude is
-//!   below 1e-9 of the demonstration's extent, where the ratio is undefined).
+//!   below 1e-9 of the demonstration's extent, where the ratio is undefined), or k = 1 always
+//!   ([`DmpScaling::Unscaled`]).
 //!
 //! Fitting (locally weighted regression, one independent weighted least-squares problem per
 //! basis function): from the demonstration's y, ẏ and ÿ (ÿ by central differences of ẏ),
@@ -28,6 +29,17 @@ use serde::{Deserialize, Serialize};
 use crate::demo::{Demonstration, MotionModel, check_rollout_args};
 use crate::error::BaselineError;
 
+/// How a re-targeted rollout scales the forcing term per dimension.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum DmpScaling {
+    /// Ijspeert et al.'s k = (g − y₀) / (g_demo − y₀,demo) per dimension. Ill-conditioned when a
+    /// dimension's demonstrated amplitude is small: a new start then magnifies the shape.
+    #[default]
+    PerAxis,
+    /// k = 1: the demonstrated forcing term unchanged, only the spring's goal moves.
+    Unscaled,
+}
+
 /// Hyper-parameters of a discrete DMP.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DmpConfig {
@@ -45,10 +57,14 @@ pub struct DmpConfig {
     /// Angle and Snake it gave 3–8× lower reproduction MSE than κ = 1, and lower than κ = 2, 8,
     /// 16; see the README).
     pub width_scale: f64,
+    /// Forcing-term scaling of re-targeted rollouts ([`DmpScaling::PerAxis`]).
+    #[serde(default)]
+    pub scaling: DmpScaling,
 }
 
 impl Default for DmpConfig {
-    /// N = 15, α_z = 25, β_z = 6.25, α_s = −ln 0.01, κ = 4, one RK4 step per output step.
+    /// N = 15, α_z = 25, β_z = 6.25, α_s = −ln 0.01, κ = 4, one RK4 step per output step,
+    /// per-axis scaling.
     fn default() -> Self {
         Self {
             n_basis: 15,
@@ -57,6 +73,7 @@ impl Default for DmpConfig {
             alpha_s: -(0.01_f64.ln()),
             substeps: 1,
             width_scale: 4.0,
+            scaling: DmpScaling::PerAxis,
         }
     }
 }
@@ -270,7 +287,9 @@ impl Dmp {
         let k: Vec<f64> = (0..d)
             .map(|i| {
                 let amp = self.goal[i] - self.start[i];
-                if amp.abs() > 1e-9 * self.extent[i].max(f64::MIN_POSITIVE) {
+                if self.config.scaling == DmpScaling::Unscaled {
+                    1.0
+                } else if amp.abs() > 1e-9 * self.extent[i].max(f64::MIN_POSITIVE) {
                     (goal[i] - start[i]) / amp
                 } else {
                     1.0

@@ -6,7 +6,7 @@ pub mod error;
 mod linalg;
 
 pub use demo::{Demonstration, MotionModel};
-pub use dmp::{Dmp, DmpConfig, DmpSet, fit_dmps};
+pub use dmp::{Dmp, DmpConfig, DmpScaling, DmpSet, fit_dmps};
 pub use error::BaselineError;
 pub mod sdsef;
 pub use sdsef::{FitReport, SdsEf, SdsEfConfig, TrainingData, fit_sdsef};

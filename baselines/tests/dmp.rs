@@ -1,6 +1,6 @@
 //! DMP: reproduction of its own demonstration, goal reaching, re-targeting, errors.
 
-use baselines::{BaselineError, Demonstration, Dmp, DmpConfig, MotionModel, fit_dmps};
+use baselines::{BaselineError, Demonstration, Dmp, DmpConfig, DmpScaling, MotionModel, fit_dmps};
 use eval_metrics::{TrajectoryRef, mse};
 use lasa_data::Shape;
 
@@ -106,6 +106,40 @@ fn reproduces_a_minimum_jerk_reach_and_retargets() {
         (mid[0] - 1.0).abs() < 2e-2 && (mid[1] + 0.5).abs() < 2e-2,
         "mid {mid:?}"
     );
+}
+
+/// A stroke whose second coordinate starts and ends at almost the same height: per-axis scaling
+/// magnifies it when the start moves, the unscaled DMP keeps its size.
+#[test]
+fn per_axis_scaling_magnifies_a_small_amplitude_and_unscaled_does_not() {
+    let (t_len, dt) = (301, 0.01);
+    let (mut pos, mut vel) = (Vec::new(), Vec::new());
+    for k in 0..t_len {
+        let u = k as f64 / (t_len - 1) as f64;
+        let tf = (t_len - 1) as f64 * dt;
+        pos.extend([1.0 - u, 0.2 * (std::f64::consts::PI * u).sin() + 1e-3 * u]);
+        vel.extend([
+            -1.0 / tf,
+            (0.2 * std::f64::consts::PI * (std::f64::consts::PI * u).cos() + 1e-3) / tf,
+        ]);
+    }
+    let demo = Demonstration::new(&pos, &vel, dt);
+    let start = [1.0, 0.1];
+    let max_height = |scaling: DmpScaling| {
+        let config = DmpConfig {
+            scaling,
+            ..DmpConfig::default()
+        };
+        let dmp = Dmp::fit(&demo, 2, &config).unwrap();
+        let roll = dmp.rollout(&start, dt, t_len - 1).unwrap();
+        roll.chunks(2).map(|p| p[1].abs()).fold(0.0, f64::max)
+    };
+    // k_y = (0.001 − 0.1) / 0.001 = −99: the 0.2 bump becomes a ~20 swing.
+    let per_axis = max_height(DmpScaling::PerAxis);
+    assert!(per_axis > 5.0, "per-axis max |y| {per_axis}");
+    // k = 1: the bump keeps its size on top of the 0.1 offset.
+    let unscaled = max_height(DmpScaling::Unscaled);
+    assert!(unscaled < 0.4, "unscaled max |y| {unscaled}");
 }
 
 #[test]

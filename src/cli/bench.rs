@@ -1,14 +1,18 @@
-//! `odemorph lasa-bench`: train and evaluate many shapes × seeds; CSV and Markdown tables and a
-//! Fig. 6-style box plot of MSE and SEA.
+//! `odemorph lasa-bench`: train and evaluate the ODE method and the baselines (SDS-EF, DMP) on
+//! many shapes × seeds under the reproduction and generalisation protocols; CSV and Markdown
+//! tables, the exported rollouts and Fig. 6-style box plots.
 
+use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
+use baselines::{DmpConfig, DmpScaling, SdsEfConfig};
 use clap::Args;
 use lasa_data::Shape;
-use odemorph::pipeline::{self, DemoMetrics, ShapeSet};
+use odemorph::compare::{self, BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol};
+use odemorph::pipeline::{self, DemoMetrics};
 use odemorph::plot::{self, BoxGroup, Figure};
 use odemorph::progress;
 use odemorph::settings::TrainFlags;
@@ -28,9 +32,30 @@ pub struct BenchArgs {
     /// Seeds per shape (seed, seed + 1, …).
     #[arg(long, default_value_t = 1)]
     trials: usize,
-    /// Methods to compare (only `diffeo` so far).
-    #[arg(long, default_value = "diffeo")]
+    /// Methods to compare: any of `ode`, `sdsef`, `dmp`.
+    #[arg(long, default_value = "ode")]
     methods: String,
+    /// Protocols: any of `reproduction`, `generalisation`.
+    #[arg(long, default_value = "reproduction,generalisation")]
+    protocols: String,
+    /// Data preprocessing for every method: `project` (the project's normalisation) or
+    /// `official` (the SDS-EF release's pipeline).
+    #[arg(long, default_value = "project")]
+    preprocessing: String,
+    /// SDS-EF: maximum Adam steps (the release allows 5000; see the README for the schedule).
+    #[arg(long, default_value_t = 1000)]
+    sdsef_epochs: usize,
+    /// SDS-EF: Adam learning rate (the release's is 1e-4 over 5000 steps; 1e-3 suits the
+    /// shorter default schedule, see the README).
+    #[arg(long, default_value_t = 1e-3)]
+    sdsef_lr: f64,
+    /// SDS-EF: stop after this many steps without improvement.
+    #[arg(long, default_value_t = 250)]
+    sdsef_patience: usize,
+    /// DMP: forcing-term scaling of re-targeted rollouts (generalisation): `per-axis`
+    /// (Ijspeert et al.) or `unscaled`.
+    #[arg(long, default_value = "per-axis")]
+    dmp_scaling: String,
     /// Output directory.
     #[arg(long, default_value = "runs/lasa-bench")]
     out: PathBuf,
@@ -38,15 +63,15 @@ pub struct BenchArgs {
     flags: TrainFlags,
 }
 
-/// One trained and evaluated (shape, seed).
+/// One method trained and evaluated on one (protocol, shape, seed).
 #[derive(Debug, Clone, Serialize)]
 struct Trial {
+    protocol: Protocol,
+    method: MethodKind,
     shape: String,
     seed: u64,
-    mean: DemoMetrics,
-    per_demo: Vec<DemoMetrics>,
-    final_loss: f64,
-    train_seconds: f64,
+    #[serde(flatten)]
+    run: compare::MethodRun,
 }
 
 /// Mean and sample standard deviation.
@@ -61,13 +86,27 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, s)
 }
 
+/// Parses a comma-separated list, dropping repeats and keeping the order of `all`.
+fn parse_list<T: Copy + PartialEq>(
+    text: &str,
+    all: &[T],
+    parse: fn(&str) -> Result<T>,
+) -> Result<Vec<T>> {
+    let given: Vec<T> = text.split(',').map(parse).collect::<Result<_>>()?;
+    Ok(all.iter().copied().filter(|t| given.contains(t)).collect())
+}
+
+/// Reads one metric out of [`DemoMetrics`].
+type Metric = fn(&DemoMetrics) -> f64;
+
+/// The three reported metrics: name and accessor.
+const METRICS: [(&str, Metric); 3] = [("MSE", |m| m.mse), ("SEA", |m| m.sea), ("DTW", |m| m.dtw)];
+
 /// Runs `odemorph lasa-bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    for m in args.methods.split(',') {
-        if m.trim() != "diffeo" {
-            bail!("unknown method `{m}`; valid: diffeo");
-        }
-    }
+    let methods = parse_list(&args.methods, &MethodKind::ALL, MethodKind::parse)?;
+    let protocols = parse_list(&args.protocols, &Protocol::ALL, Protocol::parse)?;
+    let preprocessing = Preprocessing::parse(&args.preprocessing)?;
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
@@ -79,47 +118,101 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             .map(parse_shape)
             .collect::<Result<_>>()?
     };
-    let base = args.flags.resolve()?;
+    let ode = args.flags.resolve()?;
+    ode.validate()?;
+    let settings = CompareSettings {
+        sdsef: SdsEfConfig {
+            epochs: args.sdsef_epochs,
+            lr: args.sdsef_lr,
+            patience: args.sdsef_patience,
+            ..SdsEfConfig::default()
+        },
+        dmp: DmpConfig {
+            scaling: match args.dmp_scaling.as_str() {
+                "per-axis" => DmpScaling::PerAxis,
+                "unscaled" => DmpScaling::Unscaled,
+                other => bail!("unknown DMP scaling `{other}`; valid: per-axis, unscaled"),
+            },
+            ..DmpConfig::default()
+        },
+        ode,
+    };
     prepare_out_dir(&args.out)?;
-    diffeo_ds::write_atomically(&args.out.join("config.toml"), base.to_toml().as_bytes())?;
+    let config = format!(
+        "# lasa-bench: methods {}, protocols {}, preprocessing {}, {} trial(s) from seed {}\n\
+         # SDS-EF: {:?}\n# DMP: {:?}\n# ODE method:\n{}",
+        names(&methods, |m| m.name()),
+        names(&protocols, |p| p.name()),
+        preprocessing.name(),
+        args.trials,
+        settings.ode.seed,
+        settings.sdsef,
+        settings.dmp,
+        settings.ode.to_toml()
+    );
+    diffeo_ds::write_atomically(&args.out.join("config.toml"), config.as_bytes())?;
     progress::install_ctrlc();
-    let jobs: Vec<(Shape, u64)> = shapes
+
+    let benches: Vec<BenchShape> = shapes
         .iter()
-        .flat_map(|&s| (0..args.trials as u64).map(move |t| (s, base.seed + t)))
-        .collect();
+        .map(|&s| BenchShape::load(s, preprocessing))
+        .collect::<Result<_>>()?;
+    let mut jobs = Vec::new();
+    for &protocol in &protocols {
+        for bench in &benches {
+            for t in 0..args.trials as u64 {
+                for &method in &methods {
+                    jobs.push((protocol, bench, settings.ode.seed + t, method));
+                }
+            }
+        }
+    }
     let total = jobs.len();
     let done = Mutex::new(0usize);
     let start = Instant::now();
     let results: Vec<Result<Trial>> = jobs
         .par_iter()
-        .map(|&(shape, seed)| {
+        .map(|&(protocol, bench, seed, method)| {
             if progress::interrupted() {
                 bail!("interrupted");
             }
-            let set = ShapeSet::load(shape)?;
-            let mut settings = base.clone();
-            settings.seed = seed;
-            let trained = pipeline::train_shape(&set, &settings, |_| {
-                if progress::interrupted() {
-                    std::ops::ControlFlow::Break(())
-                } else {
-                    std::ops::ControlFlow::Continue(())
-                }
-            })?;
-            let eval = pipeline::evaluate(&trained.model.ds, &set)?;
-            let trial = Trial {
-                shape: shape.name().into(),
+            let run = compare::run_method(
+                bench,
+                method,
+                protocol,
                 seed,
-                mean: eval.metrics.normalized.mean,
-                per_demo: eval.metrics.normalized.per_demo,
-                final_loss: trained.report.final_train_loss,
-                train_seconds: trained.report.seconds,
+                &settings,
+                &progress::interrupted,
+            )?;
+            let trial = Trial {
+                protocol,
+                method,
+                shape: bench.shape.name().into(),
+                seed,
+                run,
             };
+            let dir = args.out.join("rollouts").join(protocol.name());
+            std::fs::create_dir_all(&dir)?;
+            let eval = protocol.split(&bench.data)?.1;
+            let demos: Vec<Vec<[f64; 2]>> = eval.demos.iter().map(|d| d.pos.clone()).collect();
+            diffeo_ds::write_atomically(
+                &dir.join(format!("{}-{}-seed{seed}.csv", trial.shape, method.name())),
+                pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros)
+                    .as_bytes(),
+            )?;
             let mut d = done.lock().unwrap_or_else(|e| e.into_inner());
             *d += 1;
             eprintln!(
-                "[{}/{}] {} seed {}: MSE {:.3e} SEA {:.3e} ({:.0} s)",
-                *d, total, trial.shape, seed, trial.mean.mse, trial.mean.sea, trial.train_seconds
+                "[{}/{}] {} {} {} seed {}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
+                *d,
+                total,
+                protocol.name(),
+                method.name(),
+                trial.shape,
+                seed,
+                trial.run.mean.mse,
+                trial.run.mean.sea,
+                trial.run.fit_seconds
             );
             Ok(trial)
         })
@@ -127,92 +220,219 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let trials: Vec<Trial> = results.into_iter().collect::<Result<_>>()?;
     let wall = start.elapsed().as_secs_f64();
 
-    let mut csv = String::from(
-        "shape,trials,mse_mean,mse_std,sea_mean,sea_std,dtw_mean,dtw_std,train_s_mean,train_s_std\n",
-    );
     let mut md = format!(
-        "Normalised units (MSE, SEA: units²; DTW: units). {} trial(s) per shape; settings in config.toml.\n\n\
-         | shape | MSE | SEA | DTW | train time [s] |\n|---|---|---|---|---|\n",
-        args.trials
+        "Preprocessing `{}`; normalised units (MSE, SEA: units²; DTW: units). {} trial(s) per \
+         shape from seed {}; settings in config.toml. Each cell: mean over the scored \
+         demonstrations{}.\n",
+        preprocessing.name(),
+        args.trials,
+        settings.ode.seed,
+        if args.trials > 1 {
+            ", then mean ± std over trials"
+        } else {
+            ""
+        }
     );
-    let mut groups_mse = Vec::new();
-    let mut groups_sea = Vec::new();
-    for &shape in &shapes {
-        let ts: Vec<&Trial> = trials.iter().filter(|t| t.shape == shape.name()).collect();
-        let col = |f: fn(&Trial) -> f64| mean_std(&ts.iter().map(|t| f(t)).collect::<Vec<_>>());
-        let (mm, ms) = col(|t| t.mean.mse);
-        let (sm, ss) = col(|t| t.mean.sea);
-        let (dm, dsd) = col(|t| t.mean.dtw);
-        let (tm, tsd) = col(|t| t.train_seconds);
-        csv.push_str(&format!(
-            "{},{},{mm:e},{ms:e},{sm:e},{ss:e},{dm:e},{dsd:e},{tm:.3},{tsd:.3}\n",
-            shape.name(),
-            ts.len()
-        ));
-        md.push_str(&format!(
-            "| {} | {mm:.2e} ± {ms:.1e} | {sm:.2e} ± {ss:.1e} | {dm:.2e} ± {dsd:.1e} | {tm:.0} ± {tsd:.0} |\n",
-            shape.name()
-        ));
-        let per = |f: fn(&DemoMetrics) -> f64| {
-            ts.iter()
-                .flat_map(|t| t.per_demo.iter().map(f))
-                .collect::<Vec<f64>>()
+    for &protocol in &protocols {
+        let of = |m: MethodKind| -> Vec<&Trial> {
+            trials
+                .iter()
+                .filter(|t| t.protocol == protocol && t.method == m)
+                .collect()
         };
-        groups_mse.push(BoxGroup {
-            label: short_name(shape.name()),
-            values: per(|m| m.mse),
-        });
-        groups_sea.push(BoxGroup {
-            label: short_name(shape.name()),
-            values: per(|m| m.sea),
-        });
+        md.push_str(&protocol_table(
+            protocol,
+            &shapes,
+            &methods,
+            args.trials,
+            &of,
+        ));
+        plot::write_figure(
+            &args.out.join(format!("boxplot-{}", protocol.name())),
+            (900, 900),
+            &Boxes {
+                protocol,
+                mse: method_groups(&methods, &of, |m| m.mse),
+                sea: method_groups(&methods, &of, |m| m.sea),
+            },
+        )?;
     }
-    let all = |f: fn(&DemoMetrics) -> f64| trials.iter().map(|t| f(&t.mean)).collect::<Vec<_>>();
-    let (am, asd) = mean_std(&all(|m| m.mse));
-    let (bm, bsd) = mean_std(&all(|m| m.sea));
-    let (cm, csd) = mean_std(&all(|m| m.dtw));
-    let cpu: f64 = trials.iter().map(|t| t.train_seconds).sum();
-    md.push_str(&format!(
-        "| **all {} shapes** | {am:.2e} ± {asd:.1e} | {bm:.2e} ± {bsd:.1e} | {cm:.2e} ± {csd:.1e} | total {cpu:.0} |\n\n\
-         Wall-clock time of the whole benchmark: {wall:.0} s.\n",
-        shapes.len()
-    ));
-    diffeo_ds::write_atomically(&args.out.join("table.csv"), csv.as_bytes())?;
+    let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
+
+    let mut csv = String::from(
+        "protocol,method,shape,seed,demo,mse,sea,dtw,endpoint_error,fit_seconds,final_loss\n",
+    );
+    for t in &trials {
+        for (&k, m) in t.run.eval_demos.iter().zip(&t.run.per_demo) {
+            let _ = writeln!(
+                csv,
+                "{},{},{},{},{k},{:e},{:e},{:e},{:e},{:.3},{}",
+                t.protocol.name(),
+                t.method.name(),
+                t.shape,
+                t.seed,
+                m.mse,
+                m.sea,
+                m.dtw,
+                m.endpoint_error,
+                t.run.fit_seconds,
+                t.run.final_loss.map_or(String::new(), |l| format!("{l:e}"))
+            );
+        }
+    }
+    diffeo_ds::write_atomically(&args.out.join("per_demo.csv"), csv.as_bytes())?;
     diffeo_ds::write_atomically(&args.out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(
         &args.out.join("trials.json"),
         serde_json::to_string_pretty(&trials)?.as_bytes(),
-    )?;
-    let n = shapes.len();
-    let width = (260 + 62 * n as u32).max(700);
-    plot::write_figure(
-        &args.out.join("boxplot"),
-        (width, 900),
-        &Boxes {
-            mse: groups_mse,
-            sea: groups_sea,
-            trials: args.trials,
-        },
     )?;
     print!("{md}");
     println!("wrote {}", args.out.display());
     Ok(())
 }
 
-/// A box-plot label short enough to sit under a 62-pixel box.
-fn short_name(name: &str) -> String {
-    match name {
-        "DoubleBendedLine" => "DBLine".into(),
-        "BendedLine" => "BLine".into(),
-        n if n.starts_with("Multi_Models_") => format!("Multi{}", &n[13..]),
-        n => n.into(),
+fn names<T>(items: &[T], name: fn(&T) -> &'static str) -> String {
+    items.iter().map(name).collect::<Vec<_>>().join(",")
+}
+
+/// `m ± s`, or just `m` when there is a single value.
+fn cell(values: &[f64]) -> String {
+    let (m, s) = mean_std(values);
+    if values.len() > 1 {
+        format!("{m:.2e} ± {s:.1e}")
+    } else {
+        format!("{m:.2e}")
     }
 }
 
+/// The Markdown section of one protocol: per shape and overall, relative improvements, times.
+fn protocol_table<'a>(
+    protocol: Protocol,
+    shapes: &[Shape],
+    methods: &[MethodKind],
+    trials: usize,
+    of: &dyn Fn(MethodKind) -> Vec<&'a Trial>,
+) -> String {
+    let mut md = format!(
+        "\n## {} protocol\n\n{}.\n\n| shape |",
+        capitalise(protocol.name()),
+        protocol.description()
+    );
+    for (metric, _) in METRICS {
+        for m in methods {
+            let _ = write!(md, " {metric} {} |", m.label());
+        }
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(METRICS.len() * methods.len()));
+    md.push('\n');
+    let shape_mean = |m: MethodKind, shape: Shape, f: Metric| -> Vec<f64> {
+        of(m)
+            .iter()
+            .filter(|t| t.shape == shape.name())
+            .map(|t| f(&t.run.mean))
+            .collect()
+    };
+    for &shape in shapes {
+        let _ = write!(md, "| {} |", shape.name());
+        for (_, f) in METRICS {
+            for &m in methods {
+                let _ = write!(md, " {} |", cell(&shape_mean(m, shape, f)));
+            }
+        }
+        md.push('\n');
+    }
+    // Overall: mean ± std over every (shape, seed) trial's mean.
+    let overall =
+        |m: MethodKind, f: Metric| -> Vec<f64> { of(m).iter().map(|t| f(&t.run.mean)).collect() };
+    let _ = write!(md, "| **all {} shapes** |", shapes.len());
+    for (_, f) in METRICS {
+        for &m in methods {
+            let (mean, std) = mean_std(&overall(m, f));
+            let _ = write!(md, " **{mean:.2e}** ± {std:.1e} |");
+        }
+    }
+    md.push_str("\n\n");
+    if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
+        md.push_str(
+            "Relative change of the ODE method's overall mean against each baseline, \
+             (ODE − baseline) / baseline (negative: ODE lower, i.e. better), and on how many \
+             shapes the ODE method's mean is the lower one:\n\n| ODE vs |",
+        );
+        for (name, _) in METRICS {
+            let _ = write!(md, " {name} |");
+        }
+        md.push_str("\n|---|");
+        md.push_str(&"---|".repeat(METRICS.len()));
+        md.push('\n');
+        for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
+            let _ = write!(md, "| {} |", b.label());
+            for (_, f) in METRICS {
+                let (ours, _) = mean_std(&overall(MethodKind::Ode, f));
+                let (theirs, _) = mean_std(&overall(b, f));
+                let wins = shapes
+                    .iter()
+                    .filter(|&&s| {
+                        mean_std(&shape_mean(MethodKind::Ode, s, f)).0
+                            < mean_std(&shape_mean(b, s, f)).0
+                    })
+                    .count();
+                let _ = write!(
+                    md,
+                    " {:+.1} % (lower on {wins}/{}) |",
+                    100.0 * (ours - theirs) / theirs,
+                    shapes.len()
+                );
+            }
+            md.push('\n');
+        }
+        md.push('\n');
+    }
+    md.push_str("Fit time per shape and trial (training only, rollouts excluded):");
+    for &m in methods {
+        let secs: Vec<f64> = of(m).iter().map(|t| t.run.fit_seconds).collect();
+        let (mean, std) = mean_std(&secs);
+        let total: f64 = secs.iter().sum();
+        let _ = write!(
+            md,
+            " {} {mean:.3} ± {std:.3} s (total {total:.0} s);",
+            m.label()
+        );
+    }
+    md.pop();
+    let _ = writeln!(md, ". {trials} trial(s).");
+    md
+}
+
+fn capitalise(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
+}
+
+/// One box per method: the per-demonstration values over all shapes and seeds.
+fn method_groups<'a>(
+    methods: &[MethodKind],
+    of: &dyn Fn(MethodKind) -> Vec<&'a Trial>,
+    f: Metric,
+) -> Vec<BoxGroup> {
+    methods
+        .iter()
+        .map(|&m| BoxGroup {
+            label: m.label().into(),
+            values: of(m)
+                .iter()
+                .flat_map(|t| t.run.per_demo.iter().map(f))
+                .collect(),
+        })
+        .collect()
+}
+
 struct Boxes {
+    protocol: Protocol,
     mse: Vec<BoxGroup>,
     sea: Vec<BoxGroup>,
-    trials: usize,
 }
 
 impl Figure for Boxes {
@@ -221,18 +441,16 @@ impl Figure for Boxes {
         DB::ErrorType: 'static,
     {
         let panels = root.split_evenly((2, 1));
+        let name = capitalise(self.protocol.name());
         plot::box_panel(
             &panels[0],
-            &format!(
-                "LASA reproduction MSE per shape (per-demo values over {} seed(s))",
-                self.trials
-            ),
+            &format!("LASA {name}: MSE per demonstration (all shapes and seeds)"),
             "MSE (normalised units²)",
             &self.mse,
         )?;
         plot::box_panel(
             &panels[1],
-            "LASA swept error area per shape",
+            &format!("LASA {name}: swept error area per demonstration"),
             "SEA (normalised units²)",
             &self.sea,
         )

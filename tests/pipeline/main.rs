@@ -2,6 +2,7 @@
 //!
 //! One short training run (5 Adam steps on Sshape) is shared by every test that needs a model.
 
+mod compare;
 mod errors;
 mod invertibility;
 mod kin;

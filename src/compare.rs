@@ -1,0 +1,402 @@
+//! The LASA comparison behind `lasa-bench`: the ODE method, SDS-EF and DMP trained and scored on
+//! the same data, split and rollout protocol.
+//!
+//! - **Data**: one preprocessing for every method ([`Preprocessing`]). The ODE method and SDS-EF
+//!   train on the same `points_per_demo` evenly subsampled pairs (x, ẋ) per demonstration; each
+//!   DMP fits its demonstration at full resolution (a DMP needs the whole time series).
+//! - **Protocols** ([`Protocol`]): reproduction trains on all 7 demonstrations and rolls out from
+//!   each one's start; generalisation trains on demonstrations 1–4 and rolls out from the starts
+//!   of 5–7, compared with 5–7.
+//! - **Rollouts**: from the demonstration's start with its dt and length (T − 1 steps); explicit
+//!   Euler on ẋ = f(x) for the two state-feedback fields, RK4 on the time-indexed DMP.
+//! - **Scores**: [`DemoMetrics::score`] (the `eval-metrics` crate) for every method alike.
+
+use std::ops::ControlFlow;
+use std::time::Instant;
+
+use anyhow::{Context, Result, bail};
+use baselines::{Demonstration, DmpConfig, MotionModel, SdsEfConfig};
+use diffeo_ds::TrainingData;
+use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
+use serde::Serialize;
+
+use crate::pipeline::{self, DemoMetrics};
+use crate::settings::TrainSettings;
+
+/// A method of the comparison.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum MethodKind {
+    /// The ODE-driven diffeomorphic DS of this project.
+    Ode,
+    /// Euclideanizing flows (Rana, Li & Fox 2020), crate `baselines`.
+    SdsEf,
+    /// One discrete DMP per demonstration (Ijspeert et al. 2013), crate `baselines`.
+    Dmp,
+}
+
+impl MethodKind {
+    /// All methods, in table order.
+    pub const ALL: [MethodKind; 3] = [MethodKind::Ode, MethodKind::SdsEf, MethodKind::Dmp];
+
+    /// Command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            MethodKind::Ode => "ode",
+            MethodKind::SdsEf => "sdsef",
+            MethodKind::Dmp => "dmp",
+        }
+    }
+
+    /// Name in tables and figures.
+    pub fn label(self) -> &'static str {
+        match self {
+            MethodKind::Ode => "ODE (ours)",
+            MethodKind::SdsEf => "SDS-EF",
+            MethodKind::Dmp => "DMP",
+        }
+    }
+
+    /// Parses a command-line name (`diffeo` is accepted for `ode`).
+    ///
+    /// # Errors
+    /// An unknown name, listing the valid ones.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "ode" | "diffeo" => Ok(MethodKind::Ode),
+            "sdsef" | "sds-ef" => Ok(MethodKind::SdsEf),
+            "dmp" => Ok(MethodKind::Dmp),
+            other => bail!("unknown method `{other}`; valid: ode, sdsef, dmp"),
+        }
+    }
+}
+
+/// Which demonstrations train and which are rolled out and scored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Protocol {
+    /// Train on all demonstrations; roll out from each one's start (the paper's protocol).
+    Reproduction,
+    /// Train on the first [`GENERALISATION_TRAIN`] demonstrations; roll out from the starts of
+    /// the others and compare with them.
+    Generalisation,
+}
+
+/// Demonstrations that train under [`Protocol::Generalisation`] (1–4 of LASA's 7).
+pub const GENERALISATION_TRAIN: usize = 4;
+
+impl Protocol {
+    /// Both protocols, in table order.
+    pub const ALL: [Protocol; 2] = [Protocol::Reproduction, Protocol::Generalisation];
+
+    /// Command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Protocol::Reproduction => "reproduction",
+            Protocol::Generalisation => "generalisation",
+        }
+    }
+
+    /// One-line description for tables.
+    pub fn description(self) -> &'static str {
+        match self {
+            Protocol::Reproduction => {
+                "train on all 7 demonstrations, roll out from each one's start"
+            }
+            Protocol::Generalisation => {
+                "train on demonstrations 1–4, roll out from the starts of 5–7 and compare with 5–7"
+            }
+        }
+    }
+
+    /// Parses a command-line name (`generalization` and the prefixes `repro`, `gen` too).
+    ///
+    /// # Errors
+    /// An unknown name, listing the valid ones.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "reproduction" | "repro" => Ok(Protocol::Reproduction),
+            "generalisation" | "generalization" | "gen" => Ok(Protocol::Generalisation),
+            other => bail!("unknown protocol `{other}`; valid: reproduction, generalisation"),
+        }
+    }
+
+    /// The training and evaluation demonstrations of `data`.
+    ///
+    /// # Errors
+    /// Too few demonstrations for the protocol.
+    pub fn split(self, data: &ShapeData) -> Result<(ShapeData, ShapeData)> {
+        match self {
+            Protocol::Reproduction => Ok((data.clone(), data.clone())),
+            Protocol::Generalisation => {
+                if data.demos.len() <= GENERALISATION_TRAIN {
+                    bail!(
+                        "generalisation needs more than {GENERALISATION_TRAIN} demonstrations, \
+                         {} has {}",
+                        data.shape,
+                        data.demos.len()
+                    );
+                }
+                let split = data.split(&DemoSplit::First(GENERALISATION_TRAIN))?;
+                Ok((split.train, split.test))
+            }
+        }
+    }
+}
+
+/// How the raw LASA demonstrations become model data.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub enum Preprocessing {
+    /// The project's normalisation (`lasa_data`): all 1000 samples and the file's velocities,
+    /// target at the origin, one scale for both axes (data in [−0.5, 0.5]²).
+    Project,
+    /// The SDS-EF release's pipeline ([`baselines::official_lasa_preprocessing`]): subsample by
+    /// 4, smooth, cut, trim, per-axis scaling to [−0.5, 0.5], finite-difference velocities.
+    Official,
+}
+
+impl Preprocessing {
+    /// Command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Preprocessing::Project => "project",
+            Preprocessing::Official => "official",
+        }
+    }
+
+    /// Parses a command-line name.
+    ///
+    /// # Errors
+    /// An unknown name, listing the valid ones.
+    pub fn parse(name: &str) -> Result<Self> {
+        match name.trim().to_ascii_lowercase().as_str() {
+            "project" => Ok(Preprocessing::Project),
+            "official" => Ok(Preprocessing::Official),
+            other => bail!("unknown preprocessing `{other}`; valid: project, official"),
+        }
+    }
+}
+
+/// One shape's demonstrations in model units and their common goal x*.
+#[derive(Debug, Clone)]
+pub struct BenchShape {
+    /// The shape.
+    pub shape: Shape,
+    /// Demonstrations in model units.
+    pub data: ShapeData,
+    /// The equilibrium every method is given: the origin (project) or the common end point of
+    /// the demonstrations (official).
+    pub goal: [f64; 2],
+}
+
+impl BenchShape {
+    /// Loads a bundled shape and preprocesses it.
+    ///
+    /// # Errors
+    /// A missing or damaged data file; data the preprocessing rejects.
+    pub fn load(shape: Shape, preprocessing: Preprocessing) -> Result<Self> {
+        let raw = lasa_data::load(shape).with_context(|| format!("loading shape {shape}"))?;
+        match preprocessing {
+            Preprocessing::Project => {
+                let normalized = raw
+                    .normalize()
+                    .with_context(|| format!("normalising shape {shape}"))?;
+                Ok(Self {
+                    shape,
+                    data: normalized.data,
+                    goal: [0.0, 0.0],
+                })
+            }
+            Preprocessing::Official => official(&raw),
+        }
+    }
+}
+
+/// The release's preprocessing of a raw shape as [`ShapeData`] (accelerations by forward
+/// differences of the velocities, for completeness: no method here uses them).
+fn official(raw: &ShapeData) -> Result<BenchShape> {
+    let flat: Vec<Vec<f64>> = raw.demos.iter().map(Demo::pos_flat).collect();
+    let refs: Vec<&[f64]> = flat.iter().map(Vec::as_slice).collect();
+    let pre = baselines::official_lasa_preprocessing(&refs, 2, raw.dt, &Default::default())
+        .with_context(|| format!("official preprocessing of shape {}", raw.shape))?;
+    let demos = pre
+        .positions
+        .iter()
+        .zip(&pre.velocities)
+        .map(|(p, v)| {
+            let (pos, vel) = (pairs(p), pairs(v));
+            let mut acc: Vec<[f64; 2]> = vel
+                .windows(2)
+                .map(|w| [(w[1][0] - w[0][0]) / pre.dt, (w[1][1] - w[0][1]) / pre.dt])
+                .collect();
+            acc.push([0.0, 0.0]);
+            let t = (0..pos.len()).map(|k| k as f64 * pre.dt).collect();
+            Demo {
+                pos,
+                vel,
+                acc,
+                t,
+                dt: pre.dt,
+            }
+        })
+        .collect();
+    let goal = pre.goal();
+    Ok(BenchShape {
+        shape: raw.shape,
+        data: ShapeData {
+            shape: raw.shape,
+            dt: pre.dt,
+            demos,
+        },
+        goal: [goal[0], goal[1]],
+    })
+}
+
+/// Row-major 2-D samples as points.
+fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
+    flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+}
+
+/// The settings of every method.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompareSettings {
+    /// The ODE method (its `points_per_demo` also sets SDS-EF's training data).
+    pub ode: TrainSettings,
+    /// SDS-EF (its `seed` is replaced by the trial's seed).
+    pub sdsef: SdsEfConfig,
+    /// DMP.
+    pub dmp: DmpConfig,
+}
+
+/// One method trained and scored on one shape, protocol and seed.
+#[derive(Debug, Clone, Serialize)]
+pub struct MethodRun {
+    /// Indices (in the file) of the scored demonstrations.
+    pub eval_demos: Vec<usize>,
+    /// Scores of each scored demonstration, in model units.
+    pub per_demo: Vec<DemoMetrics>,
+    /// Their mean.
+    pub mean: DemoMetrics,
+    /// Training (or fitting) wall-clock seconds, rollouts excluded.
+    pub fit_seconds: f64,
+    /// Loss of the returned parameters (none for DMP, which is a least-squares fit).
+    pub final_loss: Option<f64>,
+    /// The rollouts, one per scored demonstration.
+    #[serde(skip)]
+    pub repros: Vec<Vec<[f64; 2]>>,
+}
+
+/// Trains `method` on `shape` under `protocol` with `seed` and scores its rollouts. `stop` is
+/// polled between ODE training steps (true ends training with the best parameters so far).
+///
+/// # Errors
+/// Invalid settings or data, divergent training, a failed rollout or metric.
+pub fn run_method(
+    bench: &BenchShape,
+    method: MethodKind,
+    protocol: Protocol,
+    seed: u64,
+    settings: &CompareSettings,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<MethodRun> {
+    let (train, eval) = protocol.split(&bench.data)?;
+    let eval_demos: Vec<usize> = match protocol {
+        Protocol::Reproduction => (0..eval.demos.len()).collect(),
+        Protocol::Generalisation => (GENERALISATION_TRAIN..bench.data.demos.len()).collect(),
+    };
+    // The ODE method and SDS-EF learn from the same subsampled pairs.
+    let training_pairs = || -> Result<(Vec<f64>, Vec<f64>)> {
+        Ok(train
+            .subsample_to(settings.ode.points_per_demo)?
+            .training_pairs_flat())
+    };
+    let started = Instant::now();
+    let fitted = || started.elapsed().as_secs_f64();
+    let (repros, final_loss, fit_seconds) = match method {
+        MethodKind::Ode => {
+            let (xs, vs) = training_pairs()?;
+            let data = TrainingData::new(2, xs, vs)?;
+            let mut ode = settings.ode.clone();
+            ode.seed = seed;
+            let (ds, report) = pipeline::train_ds(&data, &bench.goal, &ode, |_| {
+                if stop() {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            })?;
+            let fit_seconds = fitted();
+            let repros = eval
+                .demos
+                .iter()
+                .map(|d| pipeline::rollout_2d(&ds, d.pos[0], d.dt, d.pos.len() - 1))
+                .collect::<Result<Vec<_>>>()?;
+            (repros, Some(report.final_train_loss), fit_seconds)
+        }
+        MethodKind::SdsEf => {
+            let (xs, vs) = training_pairs()?;
+            let demos = [Demonstration::new(&xs, &vs, train.dt)];
+            let config = SdsEfConfig {
+                seed,
+                ..settings.sdsef
+            };
+            let (model, report) =
+                baselines::fit_sdsef(&demos, 2, &bench.goal, &config).context("training SDS-EF")?;
+            let fit_seconds = fitted();
+            if report.stopped_nonfinite {
+                bail!(
+                    "SDS-EF training diverged (non-finite loss after epoch {})",
+                    report.losses.len()
+                );
+            }
+            let repros = eval
+                .demos
+                .iter()
+                .map(|d| Ok(pairs(&model.rollout(&d.pos[0], d.dt, d.pos.len() - 1)?)))
+                .collect::<Result<Vec<_>>>()?;
+            (repros, Some(report.best_loss), fit_seconds)
+        }
+        MethodKind::Dmp => {
+            let flat: Vec<(Vec<f64>, Vec<f64>)> = train
+                .demos
+                .iter()
+                .map(|d| (d.pos_flat(), d.vel_flat()))
+                .collect();
+            let demos: Vec<Demonstration<'_>> = flat
+                .iter()
+                .zip(&train.demos)
+                .map(|((p, v), d)| Demonstration::new(p, v, d.dt))
+                .collect();
+            let set = baselines::fit_dmps(&demos, 2, &settings.dmp).context("fitting DMPs")?;
+            let fit_seconds = fitted();
+            let repros = eval
+                .demos
+                .iter()
+                .enumerate()
+                .map(|(n, d)| {
+                    let (start, steps) = (&d.pos[0], d.pos.len() - 1);
+                    let path = match protocol {
+                        // Each demonstration's own DMP.
+                        Protocol::Reproduction => set.dmps()[n].rollout(start, d.dt, steps)?,
+                        // The DMP whose start is nearest, re-targeted to this start.
+                        Protocol::Generalisation => set.rollout(start, d.dt, steps)?,
+                    };
+                    Ok(pairs(&path))
+                })
+                .collect::<Result<Vec<_>>>()?;
+            (repros, None, fit_seconds)
+        }
+    };
+    let per_demo = eval
+        .demos
+        .iter()
+        .zip(&repros)
+        .map(|(d, r)| DemoMetrics::score(&d.pos, r))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(MethodRun {
+        eval_demos,
+        mean: DemoMetrics::mean(&per_demo),
+        per_demo,
+        fit_seconds,
+        final_loss,
+        repros,
+    })
+}

@@ -1,0 +1,322 @@
+//! The baseline comparison: `lasa-bench --methods ode,sdsef,dmp` writes tables whose numbers
+//! are the metrics crate's on the exported rollouts; the protocols score the right
+//! demonstrations; the official preprocessing; reproducibility.
+
+use std::collections::HashMap;
+
+use approx::assert_relative_eq;
+use baselines::{DmpConfig, MotionModel, SdsEfConfig};
+use lasa_data::Shape;
+use odemorph::compare::{
+    BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, run_method,
+};
+use odemorph::settings::TrainSettings;
+
+use crate::{run, scratch};
+
+/// Tiny settings: the tests check wiring and numbers, not fit quality.
+fn tiny() -> CompareSettings {
+    CompareSettings {
+        ode: TrainSettings {
+            layers: 1,
+            width: 8,
+            steps: 2,
+            iterations: 3,
+            points_per_demo: 10,
+            ..TrainSettings::default()
+        },
+        sdsef: SdsEfConfig {
+            blocks: 2,
+            features: 20,
+            speed_width: 8,
+            epochs: 3,
+            ..SdsEfConfig::default()
+        },
+        dmp: DmpConfig::default(),
+    }
+}
+
+fn never() -> bool {
+    false
+}
+
+/// `rollouts/<protocol>/<file>` as demo index → (demonstration, reproduction).
+type Rollouts = HashMap<usize, (Vec<[f64; 2]>, Vec<[f64; 2]>)>;
+
+fn read_rollouts(path: &std::path::Path) -> Rollouts {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut out = Rollouts::new();
+    for line in text.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let n = |i: usize| f[i].parse::<f64>().unwrap();
+        let entry = out.entry(f[0].parse().unwrap()).or_default();
+        entry.0.push([n(2), n(3)]);
+        entry.1.push([n(4), n(5)]);
+    }
+    out
+}
+
+#[test]
+fn lasa_bench_tables_are_the_metrics_of_the_exported_rollouts() {
+    let dir = scratch("compare");
+    let out = run(&[
+        "lasa-bench",
+        "--shapes",
+        "Line",
+        "--methods",
+        "dmp,ode,sdsef",
+        "--iters",
+        "3",
+        "--layers",
+        "1",
+        "--width",
+        "8",
+        "--steps",
+        "2",
+        "--sdsef-epochs",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "table.md",
+        "per_demo.csv",
+        "trials.json",
+        "config.toml",
+        "boxplot-reproduction.png",
+        "boxplot-generalisation.svg",
+    ] {
+        assert!(dir.join(f).is_file(), "{f} missing");
+    }
+    let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
+    for s in [
+        "## Reproduction protocol",
+        "## Generalisation protocol",
+        "| SDS-EF |",
+        "| DMP |",
+    ] {
+        assert!(table.contains(s), "{s} not in table.md:\n{table}");
+    }
+    let truth = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
+    let csv = std::fs::read_to_string(dir.join("per_demo.csv")).unwrap();
+    let mut rows = 0;
+    let mut demos_of: HashMap<(String, String), Vec<usize>> = HashMap::new();
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (protocol, method, demo) = (f[0], f[1], f[4].parse::<usize>().unwrap());
+        demos_of
+            .entry((protocol.into(), method.into()))
+            .or_default()
+            .push(demo);
+        let rollouts = read_rollouts(
+            &dir.join("rollouts")
+                .join(protocol)
+                .join(format!("Line-{method}-seed0.csv")),
+        );
+        let (reference, repro) = &rollouts[&demo];
+        // The exported demonstration is the data's, and the rollout starts at its start.
+        assert_eq!(reference, &truth.data.demos[demo].pos, "{line}");
+        assert!(
+            repro[0]
+                .iter()
+                .zip(&reference[0])
+                .all(|(a, b)| a.to_bits() == b.to_bits())
+        );
+        let value = |i: usize| f[i].parse::<f64>().unwrap();
+        let tol = 1e-12;
+        assert_relative_eq!(
+            value(5),
+            eval_metrics::mse(reference, repro).unwrap(),
+            max_relative = tol
+        );
+        assert_relative_eq!(
+            value(6),
+            eval_metrics::swept_error_area(reference, repro).unwrap(),
+            max_relative = tol
+        );
+        assert_relative_eq!(
+            value(7),
+            eval_metrics::dtw(reference, repro).unwrap().mean(),
+            max_relative = tol
+        );
+        assert_relative_eq!(
+            value(8),
+            eval_metrics::endpoint_error(reference, repro).unwrap(),
+            max_relative = tol
+        );
+        rows += 1;
+    }
+    // 3 methods × (7 reproduced + 3 held-out demonstrations).
+    assert_eq!(rows, 30);
+    for m in ["ode", "sdsef", "dmp"] {
+        assert_eq!(
+            demos_of[&("reproduction".into(), m.into())],
+            (0..7).collect::<Vec<_>>()
+        );
+        assert_eq!(
+            demos_of[&("generalisation".into(), m.into())],
+            vec![4, 5, 6]
+        );
+    }
+}
+
+#[test]
+fn lasa_bench_rejects_unknown_methods_and_protocols() {
+    let dir = scratch("compare-bad");
+    for (flag, value, expect) in [
+        ("--methods", "ode,gmr", "valid: ode, sdsef, dmp"),
+        ("--protocols", "repro,extrapolation", "valid: reproduction"),
+        ("--preprocessing", "raw", "valid: project, official"),
+        ("--dmp-scaling", "rotated", "valid: per-axis, unscaled"),
+    ] {
+        let out = run(&["lasa-bench", flag, value, "--out", dir.to_str().unwrap()]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(expect) && !err.contains("panicked"), "{err}");
+    }
+}
+
+#[test]
+fn dmp_reproduces_each_demonstration_with_its_own_dmp() {
+    let bench = BenchShape::load(Shape::Sshape, Preprocessing::Project).unwrap();
+    let settings = tiny();
+    let run = run_method(
+        &bench,
+        MethodKind::Dmp,
+        Protocol::Reproduction,
+        0,
+        &settings,
+        &never,
+    )
+    .unwrap();
+    assert_eq!(run.per_demo.len(), 7);
+    for (n, (m, repro)) in run.per_demo.iter().zip(&run.repros).enumerate() {
+        let demo = &bench.data.demos[n];
+        assert_eq!(repro.len(), demo.len());
+        // A DMP fitted to one demonstration follows it closely (the baselines crate's README
+        // measures 1.0e-4 on average for Sshape).
+        assert!(m.mse < 1e-3, "demo {n}: MSE {:e}", m.mse);
+    }
+}
+
+#[test]
+fn generalisation_scores_held_out_demos_and_dmp_uses_the_nearest_start() {
+    let bench = BenchShape::load(Shape::Angle, Preprocessing::Project).unwrap();
+    let settings = tiny();
+    let run = run_method(
+        &bench,
+        MethodKind::Dmp,
+        Protocol::Generalisation,
+        0,
+        &settings,
+        &never,
+    )
+    .unwrap();
+    assert_eq!(run.eval_demos, vec![4, 5, 6]);
+    let flat: Vec<(Vec<f64>, Vec<f64>)> = bench.data.demos[..4]
+        .iter()
+        .map(|d| (d.pos_flat(), d.vel_flat()))
+        .collect();
+    let demos: Vec<baselines::Demonstration<'_>> = flat
+        .iter()
+        .zip(&bench.data.demos)
+        .map(|((p, v), d)| baselines::Demonstration::new(p, v, d.dt))
+        .collect();
+    let set = baselines::fit_dmps(&demos, 2, &settings.dmp).unwrap();
+    for (&k, repro) in run.eval_demos.iter().zip(&run.repros) {
+        let held_out = &bench.data.demos[k];
+        let start = held_out.pos[0];
+        // Nearest of the four training starts, by hand.
+        let nearest = (0..4)
+            .min_by(|&a, &b| {
+                let d = |i: usize| {
+                    let s = bench.data.demos[i].pos[0];
+                    (s[0] - start[0]).powi(2) + (s[1] - start[1]).powi(2)
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap();
+        let expected = set.dmps()[nearest]
+            .rollout(&start, held_out.dt, held_out.len() - 1)
+            .unwrap();
+        let flat_repro: Vec<f64> = repro.iter().flatten().copied().collect();
+        assert!(flat_repro == expected, "held-out demo {k} differs");
+    }
+}
+
+#[test]
+fn every_method_is_bit_reproducible_for_a_seed() {
+    let bench = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
+    let settings = tiny();
+    for method in MethodKind::ALL {
+        let a = run_method(
+            &bench,
+            method,
+            Protocol::Generalisation,
+            5,
+            &settings,
+            &never,
+        )
+        .unwrap();
+        let b = run_method(
+            &bench,
+            method,
+            Protocol::Generalisation,
+            5,
+            &settings,
+            &never,
+        )
+        .unwrap();
+        assert_eq!(a.repros, b.repros, "{method:?}");
+        assert!(a.per_demo.iter().all(|m| m.mse.is_finite() && m.sea >= 0.0));
+    }
+}
+
+#[test]
+fn official_preprocessing_ends_every_demo_at_the_goal_and_the_fields_converge_there() {
+    // The shape whose common goal is farthest from the origin.
+    let bench = Shape::ALL
+        .iter()
+        .map(|&s| BenchShape::load(s, Preprocessing::Official).unwrap())
+        .max_by(|a, b| {
+            a.goal[0]
+                .hypot(a.goal[1])
+                .total_cmp(&b.goal[0].hypot(b.goal[1]))
+        })
+        .unwrap();
+    assert_eq!(bench.data.demos.len(), 7);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for d in &bench.data.demos {
+        let end = d.pos[d.len() - 1];
+        assert_relative_eq!(end[0], bench.goal[0], epsilon = 1e-12);
+        assert_relative_eq!(end[1], bench.goal[1], epsilon = 1e-12);
+        assert_eq!(d.vel.len(), d.len());
+        for p in &d.pos {
+            for i in 0..2 {
+                lo[i] = lo[i].min(p[i]);
+                hi[i] = hi[i].max(p[i]);
+            }
+        }
+    }
+    for i in 0..2 {
+        assert_relative_eq!(lo[i], -0.5, epsilon = 1e-12);
+        assert_relative_eq!(hi[i], 0.5, epsilon = 1e-12);
+    }
+    // The goal is not the origin here, and both state-feedback fields converge to it: their
+    // equilibrium is the common end point (a demo lasts ≈ 4.7 s at dt′ = 0.02 s).
+    assert!(bench.goal[0].hypot(bench.goal[1]) > 0.2, "{:?}", bench.goal);
+    let settings = tiny();
+    for method in [MethodKind::Ode, MethodKind::SdsEf] {
+        let run = run_method(&bench, method, Protocol::Reproduction, 0, &settings, &never).unwrap();
+        for repro in &run.repros {
+            let end = repro[repro.len() - 1];
+            let miss = (end[0] - bench.goal[0]).hypot(end[1] - bench.goal[1]);
+            assert!(miss < 0.05, "{method:?}: ends {miss:e} from the goal");
+        }
+    }
+}
