@@ -18,13 +18,13 @@ use anyhow::{Context, Result, bail};
 use baselines::{Demonstration, DmpConfig, MotionModel, SdsEfConfig};
 use diffeo_ds::TrainingData;
 use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::pipeline::{self, DemoMetrics};
 use crate::settings::TrainSettings;
 
 /// A method of the comparison.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum MethodKind {
     /// The ODE-driven diffeomorphic DS of this project.
     Ode,
@@ -71,7 +71,7 @@ impl MethodKind {
 }
 
 /// Which demonstrations train and which are rolled out and scored.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Protocol {
     /// Train on all demonstrations; roll out from each one's start (the paper's protocol).
     Reproduction,
@@ -143,7 +143,7 @@ impl Protocol {
 }
 
 /// How the raw LASA demonstrations become model data.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Preprocessing {
     /// The project's normalisation (`lasa_data`): all 1000 samples and the file's velocities,
     /// target at the origin, one scale for both axes (data in [−0.5, 0.5]²).
@@ -267,7 +267,7 @@ pub struct CompareSettings {
 }
 
 /// One method trained and scored on one shape, protocol and seed.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MethodRun {
     /// Indices (in the file) of the scored demonstrations.
     pub eval_demos: Vec<usize>,
@@ -279,7 +279,11 @@ pub struct MethodRun {
     pub fit_seconds: f64,
     /// Loss of the returned parameters (none for DMP, which is a least-squares fit).
     pub final_loss: Option<f64>,
-    /// The rollouts, one per scored demonstration.
+    /// SDS-EF only: the Adam step at which the loss became non-finite, if it did. Training then
+    /// stopped and the parameters of the lowest loss so far were kept, as the release does.
+    #[serde(default)]
+    pub nonfinite_at: Option<usize>,
+    /// The rollouts, one per scored demonstration (not serialised: see the rollout CSVs).
     #[serde(skip)]
     pub repros: Vec<Vec<[f64; 2]>>,
 }
@@ -308,6 +312,7 @@ pub fn run_method(
             .subsample_to(settings.ode.points_per_demo)?
             .training_pairs_flat())
     };
+    let mut nonfinite_at = None;
     let started = Instant::now();
     let fitted = || started.elapsed().as_secs_f64();
     let (repros, final_loss, fit_seconds) = match method {
@@ -341,12 +346,7 @@ pub fn run_method(
             let (model, report) =
                 baselines::fit_sdsef(&demos, 2, &bench.goal, &config).context("training SDS-EF")?;
             let fit_seconds = fitted();
-            if report.stopped_nonfinite {
-                bail!(
-                    "SDS-EF training diverged (non-finite loss after epoch {})",
-                    report.losses.len()
-                );
-            }
+            nonfinite_at = report.stopped_nonfinite.then_some(report.losses.len());
             let repros = eval
                 .demos
                 .iter()
@@ -397,6 +397,7 @@ pub fn run_method(
         per_demo,
         fit_seconds,
         final_loss,
+        nonfinite_at,
         repros,
     })
 }

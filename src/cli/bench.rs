@@ -7,7 +7,7 @@ use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
-use anyhow::{Result, bail};
+use anyhow::{Context, Result, bail};
 use baselines::{DmpConfig, DmpScaling, SdsEfConfig};
 use clap::Args;
 use lasa_data::Shape;
@@ -19,7 +19,7 @@ use odemorph::settings::TrainFlags;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::train::{parse_shape, prepare_out_dir};
 
@@ -59,17 +59,23 @@ pub struct BenchArgs {
     /// Output directory.
     #[arg(long, default_value = "runs/lasa-bench")]
     out: PathBuf,
+    /// Reuse the trials already saved in `OUT/trials/` that were run with the same settings
+    /// (an interrupted or partly failed benchmark goes on where it stopped).
+    #[arg(long)]
+    resume: bool,
     #[command(flatten)]
     flags: TrainFlags,
 }
 
 /// One method trained and evaluated on one (protocol, shape, seed).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 struct Trial {
     protocol: Protocol,
     method: MethodKind,
     shape: String,
     seed: u64,
+    /// The settings it was run with ([`method_key`]).
+    key: String,
     #[serde(flatten)]
     run: compare::MethodRun,
 }
@@ -170,54 +176,78 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let total = jobs.len();
     let done = Mutex::new(0usize);
     let start = Instant::now();
+    let trial_dir = args.out.join("trials");
+    std::fs::create_dir_all(&trial_dir)?;
     let results: Vec<Result<Trial>> = jobs
         .par_iter()
         .map(|&(protocol, bench, seed, method)| {
-            if progress::interrupted() {
-                bail!("interrupted");
-            }
-            let run = compare::run_method(
-                bench,
-                method,
-                protocol,
-                seed,
-                &settings,
-                &progress::interrupted,
-            )?;
-            let trial = Trial {
-                protocol,
-                method,
-                shape: bench.shape.name().into(),
-                seed,
-                run,
+            let name = format!(
+                "{}-{}-{}-seed{seed}",
+                protocol.name(),
+                method.name(),
+                bench.shape.name()
+            );
+            let key = method_key(method, &settings, preprocessing);
+            let saved = trial_dir.join(format!("{name}.json"));
+            let trial = match load_trial(&saved, &key).filter(|_| args.resume) {
+                Some(trial) => trial,
+                None => {
+                    if progress::interrupted() {
+                        bail!("interrupted");
+                    }
+                    let run = compare::run_method(
+                        bench,
+                        method,
+                        protocol,
+                        seed,
+                        &settings,
+                        &progress::interrupted,
+                    )
+                    .with_context(|| name.clone())?;
+                    let trial = Trial {
+                        protocol,
+                        method,
+                        shape: bench.shape.name().into(),
+                        seed,
+                        key,
+                        run,
+                    };
+                    let dir = args.out.join("rollouts").join(protocol.name());
+                    std::fs::create_dir_all(&dir)?;
+                    let eval = protocol.split(&bench.data)?.1;
+                    let demos: Vec<Vec<[f64; 2]>> =
+                        eval.demos.iter().map(|d| d.pos.clone()).collect();
+                    diffeo_ds::write_atomically(
+                        &dir.join(format!("{}-{}-seed{seed}.csv", trial.shape, method.name())),
+                        pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros)
+                            .as_bytes(),
+                    )?;
+                    diffeo_ds::write_atomically(
+                        &saved,
+                        serde_json::to_string_pretty(&trial)?.as_bytes(),
+                    )?;
+                    trial
+                }
             };
-            let dir = args.out.join("rollouts").join(protocol.name());
-            std::fs::create_dir_all(&dir)?;
-            let eval = protocol.split(&bench.data)?.1;
-            let demos: Vec<Vec<[f64; 2]>> = eval.demos.iter().map(|d| d.pos.clone()).collect();
-            diffeo_ds::write_atomically(
-                &dir.join(format!("{}-{}-seed{seed}.csv", trial.shape, method.name())),
-                pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros)
-                    .as_bytes(),
-            )?;
             let mut d = done.lock().unwrap_or_else(|e| e.into_inner());
             *d += 1;
             eprintln!(
-                "[{}/{}] {} {} {} seed {}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
-                *d,
-                total,
-                protocol.name(),
-                method.name(),
-                trial.shape,
-                seed,
-                trial.run.mean.mse,
-                trial.run.mean.sea,
-                trial.run.fit_seconds
+                "[{}/{}] {name}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
+                *d, total, trial.run.mean.mse, trial.run.mean.sea, trial.run.fit_seconds
             );
             Ok(trial)
         })
         .collect();
-    let trials: Vec<Trial> = results.into_iter().collect::<Result<_>>()?;
+    // A failed job does not discard the others: the tables are written from what succeeded,
+    // the failures are listed, and the command fails at the end.
+    let mut trials = Vec::new();
+    let mut failures = Vec::new();
+    for r in results {
+        match r {
+            Ok(t) => trials.push(t),
+            Err(e) => failures.push(format!("{e:#}")),
+        }
+    }
     let wall = start.elapsed().as_secs_f64();
 
     let mut md = format!(
@@ -257,6 +287,34 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             },
         )?;
     }
+    let stops: Vec<String> = trials
+        .iter()
+        .filter_map(|t| {
+            t.run.nonfinite_at.map(|k| {
+                format!(
+                    "{} {} {} seed {} (step {k})",
+                    t.protocol.name(),
+                    t.method.label(),
+                    t.shape,
+                    t.seed
+                )
+            })
+        })
+        .collect();
+    if !stops.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nTraining stopped on a non-finite loss, lowest-loss parameters kept: {}.",
+            stops.join("; ")
+        );
+    }
+    if !failures.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nFailed jobs (left out of every table): {}.",
+            failures.join("; ")
+        );
+    }
     let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
 
     let mut csv = String::from(
@@ -288,7 +346,35 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     )?;
     print!("{md}");
     println!("wrote {}", args.out.display());
+    if !failures.is_empty() {
+        bail!(
+            "{} of {total} jobs failed (the tables hold the others): {}",
+            failures.len(),
+            failures.join("; ")
+        );
+    }
     Ok(())
+}
+
+/// What a saved trial must have been run with to be reused by `--resume`: the method's own
+/// settings and the preprocessing.
+fn method_key(method: MethodKind, settings: &CompareSettings, pre: Preprocessing) -> String {
+    let own = match method {
+        MethodKind::Ode => settings.ode.to_toml(),
+        MethodKind::SdsEf => format!(
+            "{:?}; points_per_demo = {}",
+            settings.sdsef, settings.ode.points_per_demo
+        ),
+        MethodKind::Dmp => format!("{:?}", settings.dmp),
+    };
+    format!("preprocessing = {}; {own}", pre.name())
+}
+
+/// A saved trial with this key, if there is one (unreadable or stale files are recomputed).
+fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let trial: Trial = serde_json::from_str(&text).ok()?;
+    (trial.key == key).then_some(trial)
 }
 
 fn names<T>(items: &[T], name: fn(&T) -> &'static str) -> String {

@@ -320,3 +320,97 @@ fn official_preprocessing_ends_every_demo_at_the_goal_and_the_fields_converge_th
         }
     }
 }
+
+#[test]
+fn sdsef_that_blows_up_keeps_its_best_parameters_and_says_so() {
+    let bench = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
+    let mut settings = tiny();
+    settings.sdsef.epochs = 30;
+    settings.sdsef.lr = 1e6;
+    let run = run_method(
+        &bench,
+        MethodKind::SdsEf,
+        Protocol::Reproduction,
+        0,
+        &settings,
+        &never,
+    )
+    .unwrap();
+    assert!(run.nonfinite_at.is_some(), "lr 1e6 should blow up");
+    assert!(
+        run.per_demo
+            .iter()
+            .all(|m| m.mse.is_finite() && m.sea.is_finite())
+    );
+}
+
+/// The tiny benchmark's arguments with an output directory and extra flags.
+fn tiny_bench(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let mut args = vec![
+        "lasa-bench",
+        "--shapes",
+        "Line",
+        "--methods",
+        "ode,sdsef",
+        "--protocols",
+        "generalisation",
+        "--iters",
+        "3",
+        "--layers",
+        "1",
+        "--width",
+        "8",
+        "--steps",
+        "2",
+        "--sdsef-epochs",
+        "3",
+        "--out",
+        dir.to_str().unwrap(),
+    ];
+    args.extend_from_slice(extra);
+    let out = run(&args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// The MSE column of `per_demo.csv` for `method`.
+fn mse_of(dir: &std::path::Path, method: &str) -> Vec<String> {
+    std::fs::read_to_string(dir.join("per_demo.csv"))
+        .unwrap()
+        .lines()
+        .filter(|l| l.split(',').nth(1) == Some(method))
+        .map(|l| l.split(',').nth(5).unwrap().to_string())
+        .collect()
+}
+
+#[test]
+fn resume_reuses_saved_trials_of_the_same_settings_only() {
+    let dir = scratch("compare-resume");
+    tiny_bench(&dir, &[]);
+    let (ode, sdsef) = (mse_of(&dir, "ode"), mse_of(&dir, "sdsef"));
+    // Mark both saved trials: a reused trial shows the mark, a recomputed one does not.
+    for method in ["ode", "sdsef"] {
+        let path = dir
+            .join("trials")
+            .join(format!("generalisation-{method}-Line-seed0.json"));
+        let text = std::fs::read_to_string(&path).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        v["per_demo"][0]["mse"] = serde_json::json!(123.0);
+        std::fs::write(&path, v.to_string()).unwrap();
+    }
+    // Same settings: both reused.
+    tiny_bench(&dir, &["--resume"]);
+    assert_eq!(mse_of(&dir, "ode")[0], "1.23e2");
+    assert_eq!(mse_of(&dir, "sdsef")[0], "1.23e2");
+    // Other SDS-EF settings: SDS-EF recomputed (bit-identically for its seed), ODE reused.
+    tiny_bench(&dir, &["--resume", "--sdsef-patience", "100"]);
+    assert_eq!(mse_of(&dir, "ode")[0], "1.23e2");
+    assert_eq!(mse_of(&dir, "sdsef"), sdsef);
+    // Without --resume everything is recomputed.
+    tiny_bench(&dir, &[]);
+    assert_eq!(mse_of(&dir, "ode"), ode);
+}
