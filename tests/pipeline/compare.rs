@@ -59,30 +59,7 @@ fn read_rollouts(path: &std::path::Path) -> Rollouts {
 #[test]
 fn lasa_bench_tables_are_the_metrics_of_the_exported_rollouts() {
     let dir = scratch("compare");
-    let out = run(&[
-        "lasa-bench",
-        "--shapes",
-        "Line",
-        "--methods",
-        "dmp,ode,sdsef",
-        "--iters",
-        "3",
-        "--layers",
-        "1",
-        "--width",
-        "8",
-        "--steps",
-        "2",
-        "--sdsef-epochs",
-        "3",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    tiny_bench(&dir, &["--methods", "dmp,ode,sdsef"]);
     for f in [
         "table.md",
         "per_demo.csv",
@@ -344,16 +321,12 @@ fn sdsef_that_blows_up_keeps_its_best_parameters_and_says_so() {
     );
 }
 
-/// The tiny benchmark's arguments with an output directory and extra flags.
-fn tiny_bench(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
+/// Runs `lasa-bench` on Line with tiny settings into `dir`, with `extra` flags.
+fn tiny_bench(dir: &std::path::Path, extra: &[&str]) {
     let mut args = vec![
         "lasa-bench",
         "--shapes",
         "Line",
-        "--methods",
-        "ode,sdsef",
-        "--protocols",
-        "generalisation",
         "--iters",
         "3",
         "--layers",
@@ -374,7 +347,6 @@ fn tiny_bench(dir: &std::path::Path, extra: &[&str]) -> std::process::Output {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    out
 }
 
 /// The MSE column of `per_demo.csv` for `method`.
@@ -390,7 +362,9 @@ fn mse_of(dir: &std::path::Path, method: &str) -> Vec<String> {
 #[test]
 fn resume_reuses_saved_trials_of_the_same_settings_only() {
     let dir = scratch("compare-resume");
-    tiny_bench(&dir, &[]);
+    let resumable = ["--methods", "ode,sdsef", "--protocols", "generalisation"];
+    let with = |more: &[&'static str]| [&resumable[..], more].concat();
+    tiny_bench(&dir, &resumable);
     let (ode, sdsef) = (mse_of(&dir, "ode"), mse_of(&dir, "sdsef"));
     // Mark both saved trials: a reused trial shows the mark, a recomputed one does not.
     for method in ["ode", "sdsef"] {
@@ -403,14 +377,14 @@ fn resume_reuses_saved_trials_of_the_same_settings_only() {
         std::fs::write(&path, v.to_string()).unwrap();
     }
     // Same settings: both reused.
-    tiny_bench(&dir, &["--resume"]);
+    tiny_bench(&dir, &with(&["--resume"]));
     assert_eq!(mse_of(&dir, "ode")[0], "1.23e2");
     assert_eq!(mse_of(&dir, "sdsef")[0], "1.23e2");
     // Other SDS-EF settings: SDS-EF recomputed (bit-identically for its seed), ODE reused.
-    tiny_bench(&dir, &["--resume", "--sdsef-patience", "100"]);
+    tiny_bench(&dir, &with(&["--resume", "--sdsef-patience", "100"]));
     assert_eq!(mse_of(&dir, "ode")[0], "1.23e2");
     assert_eq!(mse_of(&dir, "sdsef"), sdsef);
     // Without --resume everything is recomputed.
-    tiny_bench(&dir, &[]);
+    tiny_bench(&dir, &resumable);
     assert_eq!(mse_of(&dir, "ode"), ode);
 }
