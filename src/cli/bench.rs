@@ -381,10 +381,12 @@ fn names<T>(items: &[T], name: fn(&T) -> &'static str) -> String {
     items.iter().map(name).collect::<Vec<_>>().join(",")
 }
 
-/// `m ± s`, or just `m` when there is a single value.
+/// `m ± s`, or just `m` when there is a single value, or `failed` when there is none.
 fn cell(values: &[f64]) -> String {
     let (m, s) = mean_std(values);
-    if values.len() > 1 {
+    if values.is_empty() {
+        "failed".into()
+    } else if values.len() > 1 {
         format!("{m:.2e} ± {s:.1e}")
     } else {
         format!("{m:.2e}")
@@ -442,8 +444,9 @@ fn protocol_table<'a>(
     if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
         md.push_str(
             "Relative change of the ODE method's overall mean against each baseline, \
-             (ODE − baseline) / baseline (negative: ODE lower, i.e. better), and on how many \
-             shapes the ODE method's mean is the lower one:\n\n| ODE vs |",
+             (ODE − baseline) / baseline over the (shape, seed) runs both completed (negative: \
+             ODE lower, i.e. better), and on how many of those shapes the ODE method's mean is \
+             the lower one:\n\n| ODE vs |",
         );
         for (name, _) in METRICS {
             let _ = write!(md, " {name} |");
@@ -453,10 +456,26 @@ fn protocol_table<'a>(
         md.push('\n');
         for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
             let _ = write!(md, "| {} |", b.label());
+            // Only (shape, seed) pairs that both methods completed are compared.
+            let (ours, theirs) = (of(MethodKind::Ode), of(b));
+            let paired = |a: &[&Trial], other: &[&Trial], f: Metric| -> Vec<f64> {
+                a.iter()
+                    .filter(|t| other.iter().any(|u| u.shape == t.shape && u.seed == t.seed))
+                    .map(|t| f(&t.run.mean))
+                    .collect()
+            };
+            let both: Vec<Shape> = shapes
+                .iter()
+                .copied()
+                .filter(|s| {
+                    ours.iter().any(|t| t.shape == s.name())
+                        && theirs.iter().any(|t| t.shape == s.name())
+                })
+                .collect();
             for (_, f) in METRICS {
-                let (ours, _) = mean_std(&overall(MethodKind::Ode, f));
-                let (theirs, _) = mean_std(&overall(b, f));
-                let wins = shapes
+                let (o, _) = mean_std(&paired(&ours, &theirs, f));
+                let (t, _) = mean_std(&paired(&theirs, &ours, f));
+                let wins = both
                     .iter()
                     .filter(|&&s| {
                         mean_std(&shape_mean(MethodKind::Ode, s, f)).0
@@ -466,8 +485,8 @@ fn protocol_table<'a>(
                 let _ = write!(
                     md,
                     " {:+.1} % (lower on {wins}/{}) |",
-                    100.0 * (ours - theirs) / theirs,
-                    shapes.len()
+                    100.0 * (o - t) / t,
+                    both.len()
                 );
             }
             md.push('\n');
