@@ -22,34 +22,23 @@ pub enum Activation {
     Swish,
 }
 
+// Range reduction of [`exp_poly`] and [`tanh_fast4`]: x = k ln 2 + r with ln 2 split in a high
+// and a low part, and k rounded by adding 1.5 · 2⁵².
+const LOG2_E: f64 = std::f64::consts::LOG2_E;
+const LN2_HI: f64 = 0.693_147_180_369_123_8;
+const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+const ROUND: f64 = 6_755_399_441_055_744.0;
+
 /// eˣ by range reduction x = k ln 2 + r, |r| ≤ ln 2 / 2, and a degree-13 Taylor polynomial
 /// (truncation < 2e-16 relative), scaled by 2ᵏ through the exponent bits. Branch-free and
 /// inlined, unlike a libm call; arguments are clamped to [−708, 709] (no overflow to ∞).
 #[inline]
 pub(crate) fn exp_poly(x: f64) -> f64 {
-    const LOG2_E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 0.693_147_180_369_123_8;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const ROUND: f64 = 6_755_399_441_055_744.0; // 1.5 · 2⁵²: adding it rounds to an integer
     let x = x.clamp(-708.0, 709.0);
     let k = (x * LOG2_E + ROUND) - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
     let mut p = 1.0 / 6_227_020_800.0; // 1/13!
-    for c in [
-        1.0 / 479_001_600.0,
-        1.0 / 39_916_800.0,
-        1.0 / 3_628_800.0,
-        1.0 / 362_880.0,
-        1.0 / 40_320.0,
-        1.0 / 5_040.0,
-        1.0 / 720.0,
-        1.0 / 120.0,
-        1.0 / 24.0,
-        1.0 / 6.0,
-        0.5,
-        1.0,
-        1.0,
-    ] {
+    for c in EXP_TAYLOR {
         p = p * r + c;
     }
     p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
@@ -68,10 +57,6 @@ pub(crate) fn tanh_fast(z: f64) -> f64 {
 /// same bits), but the four Horner chains interleave instead of waiting on one another.
 #[inline]
 pub(crate) fn tanh_fast4(z: [f64; 4]) -> [f64; 4] {
-    const LOG2_E: f64 = std::f64::consts::LOG2_E;
-    const LN2_HI: f64 = 0.693_147_180_369_123_8;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const ROUND: f64 = 6_755_399_441_055_744.0;
     let x = z.map(|v| (2.0 * v.abs()).clamp(-708.0, 709.0));
     let k = x.map(|v| (v * LOG2_E + ROUND) - ROUND);
     let mut r = [0.0; 4];

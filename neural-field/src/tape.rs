@@ -576,23 +576,26 @@ impl Tape {
         self.push(Op::Unary(a, Unary::Exp), v, &[a])
     }
 
-    /// Elementwise natural log.
-    ///
-    /// # Errors
-    /// [`TapeError::Domain`] if an entry is not positive (or not finite).
-    pub fn log(&mut self, a: Var) -> Result<Var, TapeError> {
-        if let Some((index, &value)) = self.values[a.0]
+    /// [`TapeError::Domain`] naming `op` at the first entry of `a` that is not positive and
+    /// finite.
+    fn check_positive(&self, a: Var, op: &'static str) -> Result<(), TapeError> {
+        match self.values[a.0]
             .as_slice()
             .iter()
             .enumerate()
             .find(|(_, x)| !(**x > 0.0 && x.is_finite()))
         {
-            return Err(TapeError::Domain {
-                op: "log",
-                index,
-                value,
-            });
+            Some((index, &value)) => Err(TapeError::Domain { op, index, value }),
+            None => Ok(()),
         }
+    }
+
+    /// Elementwise natural log.
+    ///
+    /// # Errors
+    /// [`TapeError::Domain`] if an entry is not positive (or not finite).
+    pub fn log(&mut self, a: Var) -> Result<Var, TapeError> {
+        self.check_positive(a, "log")?;
         let v = self.map(a, f64::ln);
         Ok(self.push(Op::Unary(a, Unary::Log), v, &[a]))
     }
@@ -608,18 +611,7 @@ impl Tape {
     /// # Errors
     /// [`TapeError::Domain`] if an entry is not positive (or not finite).
     pub fn powf(&mut self, a: Var, p: f64) -> Result<Var, TapeError> {
-        if let Some((index, &value)) = self.values[a.0]
-            .as_slice()
-            .iter()
-            .enumerate()
-            .find(|(_, x)| !(**x > 0.0 && x.is_finite()))
-        {
-            return Err(TapeError::Domain {
-                op: "powf",
-                index,
-                value,
-            });
-        }
+        self.check_positive(a, "powf")?;
         let v = self.map(a, |x| x.powf(p));
         Ok(self.push(Op::Unary(a, Unary::Powf(p)), v, &[a]))
     }

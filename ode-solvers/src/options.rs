@@ -78,6 +78,26 @@ pub(crate) fn admit_step(
     }
 }
 
+/// The size proposed after an accepted step: at most `h_max`, and not larger than the step just
+/// taken if the one before it was rejected (Hairer's rule). Signed like `dir`.
+pub(crate) fn next_step_after_accept(
+    h_new: f64,
+    h: f64,
+    h_max: f64,
+    dir: f64,
+    after_reject: bool,
+) -> f64 {
+    let mut h_new = if h_new.abs() > h_max {
+        dir * h_max
+    } else {
+        h_new
+    };
+    if after_reject {
+        h_new = dir * h_new.abs().min(h.abs());
+    }
+    h_new
+}
+
 pub(crate) fn check_span(t0: f64, t1: f64) -> Result<(), SolveError> {
     if t0.is_finite() && t1.is_finite() {
         Ok(())

@@ -1,7 +1,7 @@
 //! The `f64` hot path: in-place right-hand sides `rhs(t, &y, &mut dy)` on slices, with a
 //! workspace allocated once at construction and reused by every step and every solve.
 
-use crate::options::{StepControl, admit_step, grid_time};
+use crate::options::{StepControl, admit_step, grid_time, next_step_after_accept};
 use crate::solve::{check_t_eval, finish_initial_step, interpolation_weights};
 use crate::state::{combine_into, rms_scaled_norm};
 use crate::{AdaptiveOptions, FixedSteps, Interpolant, SolveError, Stats, Tableau};
@@ -453,12 +453,7 @@ impl AdaptiveSolver {
                 if last {
                     break;
                 }
-                if h_new.abs() > h_max {
-                    h_new = dir * h_max;
-                }
-                if reject {
-                    h_new = dir * h_new.abs().min(h.abs());
-                }
+                h_new = next_step_after_accept(h_new, h, h_max, dir, reject);
                 reject = false;
             } else {
                 stats.rejected += 1;

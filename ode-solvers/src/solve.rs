@@ -1,6 +1,6 @@
 //! The generic solvers: one Runge–Kutta step, fixed-step and adaptive solves over any [`State`].
 
-use crate::options::{StepControl, admit_step, grid_time};
+use crate::options::{StepControl, admit_step, grid_time, next_step_after_accept};
 use crate::{
     AdaptiveOptions, ErrorNorm, FixedSteps, Interpolant, SolveError, State, Stats, Tableau,
 };
@@ -447,12 +447,7 @@ pub fn solve_adaptive_at<S: ErrorNorm>(
             if last {
                 break;
             }
-            if h_new.abs() > h_max {
-                h_new = dir * h_max;
-            }
-            if reject {
-                h_new = dir * h_new.abs().min(h.abs());
-            }
+            h_new = next_step_after_accept(h_new, h, h_max, dir, reject);
             reject = false;
         } else {
             stats.rejected += 1;
