@@ -16,7 +16,6 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use baselines::{Demonstration, DmpConfig, MotionModel, SdsEfConfig};
-use diffeo_ds::TrainingData;
 use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
@@ -258,8 +257,11 @@ fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
 /// The settings of every method.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CompareSettings {
-    /// The ODE method (its `points_per_demo` also sets SDS-EF's training data).
+    /// The ODE method.
     pub ode: TrainSettings,
+    /// SDS-EF's training data: this many evenly spaced pairs per demonstration (the release's
+    /// ×4 downsampling of LASA leaves about 250).
+    pub sdsef_points_per_demo: usize,
     /// SDS-EF (its `seed` is replaced by the trial's seed).
     pub sdsef: SdsEfConfig,
     /// DMP.
@@ -306,10 +308,9 @@ pub fn run_method(
         Protocol::Reproduction => (0..eval.demos.len()).collect(),
         Protocol::Generalisation => (GENERALISATION_TRAIN..bench.data.demos.len()).collect(),
     };
-    // The ODE method and SDS-EF learn from the same subsampled pairs.
-    let training_pairs = || -> Result<(Vec<f64>, Vec<f64>)> {
+    let sdsef_pairs = || -> Result<(Vec<f64>, Vec<f64>)> {
         Ok(train
-            .subsample_to(settings.ode.points_per_demo)?
+            .subsample_to(settings.sdsef_points_per_demo)?
             .training_pairs_flat())
     };
     let mut nonfinite_at = None;
@@ -317,11 +318,10 @@ pub fn run_method(
     let fitted = || started.elapsed().as_secs_f64();
     let (repros, final_loss, fit_seconds) = match method {
         MethodKind::Ode => {
-            let (xs, vs) = training_pairs()?;
-            let data = TrainingData::new(2, xs, vs)?;
             let mut ode = settings.ode.clone();
             ode.seed = seed;
-            let (ds, report) = pipeline::train_ds(&data, &bench.goal, &ode, |_| {
+            let sets = pipeline::training_sets(&train, &ode)?;
+            let (ds, report) = pipeline::train_ds(&sets, &bench.goal, &ode, |_| {
                 if stop() {
                     ControlFlow::Break(())
                 } else {
@@ -337,7 +337,7 @@ pub fn run_method(
             (repros, Some(report.final_train_loss), fit_seconds)
         }
         MethodKind::SdsEf => {
-            let (xs, vs) = training_pairs()?;
+            let (xs, vs) = sdsef_pairs()?;
             let demos = [Demonstration::new(&xs, &vs, train.dt)];
             let config = SdsEfConfig {
                 seed,

@@ -9,7 +9,7 @@ use diffeo_ds::{
     DiffeoDs, JacobianMode, LatentDynamics, Normalization, Progress, RolloutConfig, SavedModel,
     TrainReport, TrainingData,
 };
-use lasa_data::{Normalized, Shape};
+use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
 use crate::settings::TrainSettings;
@@ -53,15 +53,60 @@ impl ShapeSet {
             && close(n.offset[1], self.normalized.origin[1])
     }
 
-    /// The training pairs at `points_per_demo` points per demonstration.
+    /// The training data of `settings` from all demonstrations (see [`training_sets`]).
     ///
     /// # Errors
     /// Too many points for the demonstrations.
-    pub fn training_data(&self, points_per_demo: usize) -> Result<TrainingData> {
-        let sub = self.normalized.data.subsample_to(points_per_demo)?;
-        let (xs, vs) = sub.training_pairs_flat();
-        Ok(TrainingData::new(2, xs, vs)?)
+    pub fn training_sets(&self, settings: &TrainSettings) -> Result<TrainingSets> {
+        training_sets(&self.normalized.data, settings)
     }
+}
+
+/// What training sees: the pairs it samples from, and the full-resolution demonstrations
+/// that the rollout monitor scores when they differ from the pairs.
+pub struct TrainingSets {
+    /// The pairs the minibatches are drawn from, grouped by demonstration.
+    pub data: TrainingData,
+    /// The full-resolution demonstrations for the rollout monitor (`fixed` sampling only).
+    pub monitor: Option<TrainingData>,
+}
+
+/// Every demonstration of `data` at full resolution, with its dt.
+///
+/// # Errors
+/// Empty or non-finite demonstrations.
+pub fn demos_data(data: &ShapeData) -> Result<TrainingData> {
+    let flat: Vec<(Vec<f64>, Vec<f64>, f64)> = data
+        .demos
+        .iter()
+        .map(|d| (d.pos_flat(), d.vel_flat(), d.dt))
+        .collect();
+    let refs: Vec<(&[f64], &[f64], f64)> = flat
+        .iter()
+        .map(|(p, v, dt)| (p.as_slice(), v.as_slice(), *dt))
+        .collect();
+    Ok(TrainingData::from_demos(2, &refs)?)
+}
+
+/// The training data of `settings` from the demonstrations `train`: all samples for
+/// `stratified` sampling (each step draws from them), or `points_per_demo` evenly spaced ones
+/// for `fixed`, with the full-resolution demonstrations for the rollout monitor.
+///
+/// # Errors
+/// Too many points for the demonstrations; bad data.
+pub fn training_sets(train: &ShapeData, settings: &TrainSettings) -> Result<TrainingSets> {
+    let full = demos_data(train)?;
+    if settings.sampling == "stratified" {
+        return Ok(TrainingSets {
+            data: full,
+            monitor: None,
+        });
+    }
+    let sub = demos_data(&train.subsample_to(settings.points_per_demo)?)?;
+    Ok(TrainingSets {
+        data: sub,
+        monitor: (settings.monitor == "rollout").then_some(full),
+    })
 }
 
 /// A trained model and what training did.
@@ -81,9 +126,9 @@ pub fn train_shape(
     settings: &TrainSettings,
     observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<Trained> {
-    let data = set.training_data(settings.points_per_demo)?;
+    let sets = set.training_sets(settings)?;
     // Normalised demonstrations all end at the origin: the target is x* = 0.
-    let (ds, report) = train_ds(&data, &[0.0, 0.0], settings, observer)?;
+    let (ds, report) = train_ds(&sets, &[0.0, 0.0], settings, observer)?;
     Ok(Trained {
         model: SavedModel {
             ds,
@@ -98,17 +143,23 @@ pub fn train_shape(
 /// # Errors
 /// Invalid settings, a target of the wrong dimension, divergence.
 pub fn train_ds(
-    data: &TrainingData,
+    sets: &TrainingSets,
     target: &[f64],
     settings: &TrainSettings,
     observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<(DiffeoDs, TrainReport)> {
     settings.validate()?;
     let d = target.len();
-    let flow = settings.build_flow(d)?;
+    let flow = settings.build_flow(target)?;
     let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(d), target.to_vec())?;
-    let report = diffeo_ds::train(&mut ds, data, None, &settings.train_config(), observer)
-        .context("training")?;
+    let report = diffeo_ds::train(
+        &mut ds,
+        &sets.data,
+        sets.monitor.as_ref(),
+        &settings.train_config(),
+        observer,
+    )
+    .context("training")?;
     Ok((ds, report))
 }
 

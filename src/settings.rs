@@ -8,8 +8,11 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
-use diffeo_ds::{Flow, Integration, LrSchedule, TrainConfig};
+use diffeo_ds::{Flow, Integration, LrSchedule, Minibatch, Monitor, TrainConfig};
 use serde::{Deserialize, Serialize};
+
+/// Pairs per demonstration in the fixed subset the `loss` monitor evaluates.
+pub const MONITOR_POINTS_PER_DEMO: usize = 100;
 
 /// Names accepted for `architecture`.
 pub const ARCHITECTURES: [&str; 3] = ["mlp", "resnet", "resnet-ln"];
@@ -39,10 +42,25 @@ pub struct TrainSettings {
     pub learning_rate: f64,
     /// Learning rate at the last iteration, as a fraction of the base rate.
     pub final_lr_fraction: f64,
-    /// Training points per demonstration (even subsampling of the 1000 samples).
+    /// How the pairs of each Adam step are chosen: `stratified` (a fresh draw of
+    /// `points_per_demo` pairs from every demonstration's samples each step, at a stride with
+    /// a random offset) or `fixed` (`points_per_demo` evenly spaced pairs chosen once, with
+    /// `batch_size` minibatches of them).
+    pub sampling: String,
+    /// Training points per demonstration and step (`stratified`) or in all (`fixed`).
     pub points_per_demo: usize,
-    /// Minibatch size (0 = the full batch every step).
+    /// Minibatch size of the `fixed` sampling (0 = all its pairs every step).
     pub batch_size: usize,
+    /// Learning-rate schedule: `constant` or `cosine` (decay to `final_lr_fraction`).
+    pub schedule: String,
+    /// What keeps the best parameters: `rollout` (the evaluation's Euler rollouts from the
+    /// training demonstrations' starts, every `eval_every` steps) or `loss` (the velocity loss
+    /// on a fixed subset of 100 pairs per demonstration).
+    pub monitor: String,
+    /// Wall-clock budget of the training in seconds (0 = none: `iterations` decides).
+    pub budget_seconds: f64,
+    /// Threads of the gradient (results are bit-for-bit reproducible for a given value).
+    pub threads: usize,
     /// Gradient-norm clip (0 = none).
     pub grad_clip: f64,
     /// Adam's decoupled weight decay.
@@ -51,13 +69,15 @@ pub struct TrainSettings {
     pub eval_every: usize,
     /// Start from the identity flow (zero output layer) instead of a random field.
     pub zero_init: bool,
+    /// Pin the flow at the target, v(t, x) = N(x, t) − N(x*, t), so that φ_t(x*) = x* and
+    /// y* = x*; otherwise the latent target is shifted to y* = φ_1⁻¹(x*).
+    pub pinned: bool,
     /// Seed of the network initialisation and of the minibatch order.
     pub seed: u64,
 }
 
 impl Default for TrainSettings {
-    /// The defaults: MLP 3 × 64 tanh, RK4 × 10, 25 points per demo, full batch, 1000 Adam steps at
-    /// lr 5e-3 with a cosine decay to 5 % (Sshape: MSE 1.2e-2 in about two minutes here).
+    /// The defaults (see the README for how they were chosen).
     fn default() -> Self {
         Self {
             architecture: "mlp".into(),
@@ -66,15 +86,21 @@ impl Default for TrainSettings {
             activation: "tanh".into(),
             method: "rk4".into(),
             steps: 10,
-            iterations: 1000,
-            learning_rate: 5e-3,
+            iterations: 1400,
+            learning_rate: 1e-3,
             final_lr_fraction: 0.05,
-            points_per_demo: 25,
+            sampling: "stratified".into(),
+            points_per_demo: 30,
             batch_size: 0,
+            schedule: "constant".into(),
+            monitor: "rollout".into(),
+            budget_seconds: 0.0,
+            threads: 2,
             grad_clip: 10.0,
             weight_decay: 0.0,
-            eval_every: 25,
+            eval_every: 100,
             zero_init: false,
+            pinned: true,
             seed: 0,
         }
     }
@@ -119,6 +145,52 @@ pub struct TrainFlags {
     /// Seed of initialisation and minibatching.
     #[arg(long)]
     pub seed: Option<u64>,
+    /// Pair sampling: stratified (fresh draw per step) or fixed.
+    #[arg(long)]
+    pub sampling: Option<String>,
+    /// Learning-rate schedule: constant or cosine.
+    #[arg(long)]
+    pub schedule: Option<String>,
+    /// What selects the kept parameters: rollout or loss.
+    #[arg(long)]
+    pub monitor: Option<String>,
+    /// Wall-clock training budget, e.g. `90s`, `2m` or `90` (seconds); 0 = none.
+    #[arg(long, value_parser = parse_seconds)]
+    pub budget: Option<f64>,
+    /// Threads of the gradient.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Gradient-norm clip (0 = none).
+    #[arg(long)]
+    pub grad_clip: Option<f64>,
+    /// Evaluate the monitor every this many steps.
+    #[arg(long)]
+    pub eval_every: Option<usize>,
+    /// Pin the flow at the target (true) or shift the latent target (false).
+    #[arg(long)]
+    pub pinned: Option<bool>,
+}
+
+/// Parses a duration in seconds: `90`, `90s`, `1.5m` or `2h`.
+///
+/// # Errors
+/// Text that is not a non-negative number with an optional unit.
+pub fn parse_seconds(text: &str) -> Result<f64, String> {
+    let t = text.trim();
+    let (num, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
+        Some((i, _)) => t.split_at(i),
+        None => (t, "s"),
+    };
+    let factor = match unit {
+        "s" => 1.0,
+        "m" | "min" => 60.0,
+        "h" => 3600.0,
+        other => return Err(format!("unknown time unit `{other}` (use s, m or h)")),
+    };
+    match num.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v >= 0.0 => Ok(v * factor),
+        _ => Err(format!("`{text}` is not a duration such as 90s or 2m")),
+    }
 }
 
 impl TrainFlags {
@@ -149,6 +221,14 @@ impl TrainFlags {
         set!(points_per_demo => points_per_demo);
         set!(batch_size => batch_size);
         set!(seed => seed);
+        set!(sampling => sampling);
+        set!(schedule => schedule);
+        set!(monitor => monitor);
+        set!(budget => budget_seconds);
+        set!(threads => threads);
+        set!(grad_clip => grad_clip);
+        set!(eval_every => eval_every);
+        set!(pinned => pinned);
         s.validate()?;
         Ok(s)
     }
@@ -236,6 +316,33 @@ impl TrainSettings {
         if self.eval_every == 0 {
             bail!("eval_every must be at least 1");
         }
+        if !matches!(self.sampling.as_str(), "stratified" | "fixed") {
+            bail!(
+                "sampling must be `stratified` or `fixed`, got `{}`",
+                self.sampling
+            );
+        }
+        if !matches!(self.schedule.as_str(), "constant" | "cosine") {
+            bail!(
+                "schedule must be `constant` or `cosine`, got `{}`",
+                self.schedule
+            );
+        }
+        if !matches!(self.monitor.as_str(), "rollout" | "loss") {
+            bail!(
+                "monitor must be `rollout` or `loss`, got `{}`",
+                self.monitor
+            );
+        }
+        if !(self.budget_seconds.is_finite() && self.budget_seconds >= 0.0) {
+            bail!(
+                "budget_seconds must be ≥ 0 (0 = none), got {}",
+                self.budget_seconds
+            );
+        }
+        if self.threads == 0 {
+            bail!("threads must be at least 1");
+        }
         Ok(())
     }
 
@@ -287,7 +394,8 @@ impl TrainSettings {
     ///
     /// # Errors
     /// Invalid settings.
-    pub fn build_flow(&self, dim: usize) -> Result<Flow> {
+    pub fn build_flow(&self, target: &[f64]) -> Result<Flow> {
+        let dim = target.len();
         let spec = NetworkSpec {
             architecture: self.architecture()?,
             activation: self.activation()?,
@@ -305,22 +413,44 @@ impl TrainSettings {
             method: self.method()?,
             steps: self.steps,
         };
-        Flow::new(net, integration).context("building the flow")
+        if self.pinned {
+            Flow::pinned(net, integration, target.to_vec())
+        } else {
+            Flow::new(net, integration)
+        }
+        .context("building the flow")
     }
 
     /// The optimiser settings of `diffeo_ds::train`.
     pub fn train_config(&self) -> TrainConfig {
         TrainConfig {
             iterations: self.iterations,
+            budget_seconds: (self.budget_seconds > 0.0).then_some(self.budget_seconds),
             learning_rate: self.learning_rate,
-            schedule: LrSchedule::Cosine {
-                final_fraction: self.final_lr_fraction,
+            schedule: match self.schedule.as_str() {
+                "constant" => LrSchedule::Constant,
+                _ => LrSchedule::Cosine {
+                    final_fraction: self.final_lr_fraction,
+                },
             },
-            batch_size: (self.batch_size > 0).then_some(self.batch_size),
+            minibatch: match (self.sampling.as_str(), self.batch_size) {
+                ("stratified", _) => Minibatch::Stratified {
+                    per_demo: self.points_per_demo,
+                },
+                (_, 0) => Minibatch::Full,
+                (_, size) => Minibatch::Shuffled { size },
+            },
             grad_clip: (self.grad_clip > 0.0).then_some(self.grad_clip),
             weight_decay: self.weight_decay,
             seed: self.seed,
             eval_every: self.eval_every,
+            monitor: match self.monitor.as_str() {
+                "rollout" => Monitor::Rollout,
+                _ => Monitor::Loss {
+                    points_per_demo: Some(MONITOR_POINTS_PER_DEMO),
+                },
+            },
+            threads: self.threads,
             ..TrainConfig::default()
         }
     }

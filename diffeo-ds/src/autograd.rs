@@ -41,7 +41,7 @@ pub fn inverse_flow_with_jacobian(flow: &Flow, x: &[f64]) -> Result<(Vec<f64>, V
         tape: Rc::clone(&tape),
         parts: vec![x_leaf],
     };
-    let mut rhs = tape_rhs(flow.field(), &params);
+    let mut rhs = tape_rhs(flow.field(), flow.pin(), &params);
     for (t, h) in grid_steps(steps, Direction::Backward) {
         state = rk_step(&tableau, &mut rhs, t, &state, h);
     }

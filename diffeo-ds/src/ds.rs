@@ -4,6 +4,7 @@
 use std::fmt;
 use std::str::FromStr;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::flow::{Flow, FlowWorkspace, check_batch};
@@ -365,17 +366,112 @@ impl DiffeoDs {
 
     /// f at a batch of points (n × d row-major).
     ///
+    /// The `Variational`, `Tangent` and `BackwardJacobian` modes evaluate [`BATCH_CHUNK`]
+    /// points per solve (one matrix product per layer and stage for all of them), with chunks
+    /// spread over rayon's threads; the chunking is fixed, so results do not depend on the
+    /// thread count. `Autograd` goes point by point.
+    ///
     /// # Errors
     /// As [`DiffeoDs::velocity`], for the first failing point.
     pub fn velocities(&self, xs: &[f64], mode: JacobianMode) -> Result<Vec<f64>, DsError> {
         let d = self.dim();
         check_batch(xs, d)?;
-        let mut ws = self.workspace();
         let mut out = vec![0.0; xs.len()];
-        for (x, o) in xs.chunks_exact(d).zip(out.chunks_exact_mut(d)) {
-            self.velocity_into(x, mode, o, &mut ws)?;
-        }
+        let chunk = BATCH_CHUNK * d;
+        let results: Vec<Result<(), DsError>> = xs
+            .par_chunks(chunk)
+            .zip(out.par_chunks_mut(chunk))
+            .map_init(
+                || self.workspace(),
+                |ws, (x, o)| {
+                    // A failing chunk is redone point by point to name the failing point.
+                    self.velocities_chunk(x, mode, o, ws).or_else(|_| {
+                        x.chunks_exact(d)
+                            .zip(o.chunks_exact_mut(d))
+                            .try_for_each(|(xi, oi)| self.velocity_into(xi, mode, oi, ws))
+                    })
+                },
+            )
+            .collect();
+        results.into_iter().collect::<Result<(), DsError>>()?;
         Ok(out)
+    }
+
+    /// f at the points of one chunk (b × d row-major), all in one batched solve per pass.
+    fn velocities_chunk(
+        &self,
+        xs: &[f64],
+        mode: JacobianMode,
+        out: &mut [f64],
+        ws: &mut FlowWorkspace,
+    ) -> Result<(), DsError> {
+        let d = self.dim();
+        let b = xs.len() / d;
+        if mode == JacobianMode::Autograd || b == 1 {
+            return xs
+                .chunks_exact(d)
+                .zip(out.chunks_exact_mut(d))
+                .try_for_each(|(x, o)| self.velocity_into(x, mode, o, ws));
+        }
+        for x in xs.chunks_exact(d) {
+            self.flow.check_point(x, "query point")?;
+        }
+        let n = b * d;
+        ws.state.clear();
+        ws.state.extend_from_slice(xs);
+        match mode {
+            JacobianMode::Tangent => {
+                self.flow.transport_batch(ws, b, Direction::Backward)?;
+                ws.state.resize(2 * n, 0.0);
+                let (ys, w) = ws.state.split_at_mut(n);
+                for (y, wr) in ys.chunks_exact(d).zip(w.chunks_exact_mut(d)) {
+                    self.latent.velocity_into(y, &self.latent_target, wr);
+                }
+                self.flow.transport_batch(ws, b, Direction::Forward)?;
+                out.copy_from_slice(&ws.state[n..2 * n]);
+            }
+            JacobianMode::Variational => {
+                self.flow.transport_batch(ws, b, Direction::Backward)?;
+                ws.scratch.resize(n, 0.0);
+                for (y, f0) in ws.state.chunks_exact(d).zip(ws.scratch.chunks_exact_mut(d)) {
+                    self.latent.velocity_into(y, &self.latent_target, f0);
+                }
+                // Block 1 + i holds column i of J for every point (J_0 = I).
+                push_unit_blocks(&mut ws.state, b, d);
+                self.flow.transport_batch(ws, b, Direction::Forward)?;
+                out.fill(0.0);
+                for i in 0..d {
+                    let col = &ws.state[(1 + i) * n..(2 + i) * n];
+                    for ((o, c), f0) in out
+                        .chunks_exact_mut(d)
+                        .zip(col.chunks_exact(d))
+                        .zip(ws.scratch.chunks_exact(d))
+                    {
+                        o.iter_mut().zip(c).for_each(|(oj, cj)| *oj += cj * f0[i]);
+                    }
+                }
+            }
+            JacobianMode::BackwardJacobian => {
+                push_unit_blocks(&mut ws.state, b, d);
+                self.flow.transport_batch(ws, b, Direction::Backward)?;
+                for (p, o) in out.chunks_exact_mut(d).enumerate() {
+                    // K[r][c] = ∂ψ_r/∂x_c is entry r of point p in block 1 + c.
+                    ws.matrix.clear();
+                    let state = &ws.state;
+                    ws.matrix
+                        .extend((0..d * d).map(|rc| state[(1 + rc % d) * n + p * d + rc / d]));
+                    self.latent
+                        .velocity_into(&state[p * d..(p + 1) * d], &self.latent_target, o);
+                    self.solve_push_forward(&mut ws.matrix, o)?;
+                }
+            }
+            JacobianMode::Autograd => unreachable!("handled point by point above"),
+        }
+        if out.iter().all(|v| v.is_finite()) {
+            Ok(())
+        } else {
+            Err(DsError::NonFinite { what: "f(x)" })
+        }
     }
 
     /// The Lyapunov function V(x) = (y − y*)ᵀ K (y − y*), y = φ_1⁻¹(x), and its derivative
@@ -394,6 +490,19 @@ impl DiffeoDs {
         self.latent.velocity_into(&y, &self.latent_target, &mut ky);
         let v_dot = -2.0 * ky.iter().map(|k| k * k).sum::<f64>();
         Ok((v, v_dot))
+    }
+}
+
+/// Points per batched solve in [`DiffeoDs::velocities`]: enough rows for efficient matrix
+/// products, few enough that a chunk's activations stay in cache.
+pub const BATCH_CHUNK: usize = 256;
+
+/// Appends d blocks of `b` rows each to a block-major state; block i holds eᵢ in every row.
+fn push_unit_blocks(state: &mut Vec<f64>, b: usize, d: usize) {
+    for i in 0..d {
+        for _ in 0..b {
+            state.extend((0..d).map(|j| if i == j { 1.0 } else { 0.0 }));
+        }
     }
 }
 

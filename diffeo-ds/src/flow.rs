@@ -18,6 +18,7 @@ use crate::{DsError, Integration};
 pub struct Flow {
     field: Network,
     integration: Integration,
+    pin: Option<Vec<f64>>,
 }
 
 /// Scratch space for f64 queries: network buffers and one solver per state length, so that a
@@ -31,6 +32,50 @@ pub struct FlowWorkspace {
     pub(crate) scratch: Vec<f64>,
     /// A d × d scratch matrix (the Jacobian to solve with).
     pub(crate) matrix: Vec<f64>,
+    /// N(p, t) of a pinned flow at the stage times seen so far.
+    pub(crate) pin_cache: PinCache,
+}
+
+/// N(pin, t) by stage time for the network version it was computed with: a fixed-step solve
+/// visits the same few stage times every query, so each is evaluated once per parameter set.
+#[derive(Default)]
+pub(crate) struct PinCache {
+    version: u64,
+    times: Vec<u64>,
+    values: Vec<f64>,
+}
+
+impl PinCache {
+    /// Most distinct stage times kept (an adaptive solve can visit any number).
+    const CAPACITY: usize = 512;
+
+    /// N(pin, t), computed with `net`'s workspace when not cached.
+    fn get(
+        &mut self,
+        field: &Network,
+        pin: &[f64],
+        t: f64,
+        net: &mut neural_field::Workspace,
+    ) -> &[f64] {
+        let d = pin.len();
+        if self.version != field.version() || self.times.len() >= Self::CAPACITY {
+            self.version = field.version();
+            self.times.clear();
+            self.values.clear();
+        }
+        let key = t.to_bits();
+        let i = match self.times.iter().position(|&k| k == key) {
+            Some(i) => i,
+            None => {
+                self.times.push(key);
+                self.values.resize(self.times.len() * d, 0.0);
+                let i = self.times.len() - 1;
+                field.eval(pin, t, &mut self.values[i * d..(i + 1) * d], net);
+                i
+            }
+        };
+        &self.values[i * d..(i + 1) * d]
+    }
 }
 
 /// The Jacobian of φ_1 at a point, with Liouville's check of its determinant.
@@ -53,7 +98,33 @@ impl Flow {
     /// [`DsError::InvalidConfig`] if the integration settings are invalid.
     pub fn new(field: Network, integration: Integration) -> Result<Self, DsError> {
         integration.validate()?;
-        Ok(Self { field, integration })
+        Ok(Self {
+            field,
+            integration,
+            pin: None,
+        })
+    }
+
+    /// A flow pinned at `point`: the velocity field is v(t, x) = N(x, t) − N(point, t) for the
+    /// network N, so v(t, point) = 0 and φ_t(point) = point for every t (and every parameter
+    /// value). Dv = DN: the Jacobian modes are unchanged.
+    ///
+    /// # Errors
+    /// As [`Flow::new`]; a point of the wrong dimension or not finite.
+    pub fn pinned(
+        field: Network,
+        integration: Integration,
+        point: Vec<f64>,
+    ) -> Result<Self, DsError> {
+        let mut flow = Self::new(field, integration)?;
+        flow.check_point(&point, "pin point")?;
+        flow.pin = Some(point);
+        Ok(flow)
+    }
+
+    /// The point the flow is pinned at, if any (see [`Flow::pinned`]).
+    pub fn pin(&self) -> Option<&[f64]> {
+        self.pin.as_deref()
     }
 
     /// State dimension d.
@@ -84,6 +155,24 @@ impl Flow {
             state: Vec::new(),
             scratch: Vec::new(),
             matrix: Vec::new(),
+            pin_cache: PinCache::default(),
+        }
+    }
+
+    /// Subtracts N(pin, t) from the `b` velocity rows at the start of `dv` (a no-op unpinned).
+    fn unpin(
+        &self,
+        t: f64,
+        b: usize,
+        dv: &mut [f64],
+        net: &mut neural_field::Workspace,
+        cache: &mut PinCache,
+    ) {
+        if let Some(p) = &self.pin {
+            let np = cache.get(&self.field, p, t, net);
+            for row in dv[..b * self.dim()].chunks_exact_mut(self.dim()) {
+                row.iter_mut().zip(np).for_each(|(a, c)| *a -= c);
+            }
         }
     }
 
@@ -104,19 +193,28 @@ impl Flow {
     /// Solves the state together with `k` tangent vectors, in place on
     /// `ws.state = [z, w₁, …, w_k]`: dz/dt = v(t, z), dwᵢ/dt = Dv(t, z) wᵢ.
     pub(crate) fn transport(&self, ws: &mut FlowWorkspace, dir: Direction) -> Result<(), DsError> {
-        let d = self.dim();
+        self.transport_batch(ws, 1, dir)
+    }
+
+    /// [`Flow::transport`] for `b` points at once: `ws.state` is block-major,
+    /// `[Z; W₁; …; W_k]` with each block `b × d` (one GEMM per layer and stage for the batch).
+    pub(crate) fn transport_batch(
+        &self,
+        ws: &mut FlowWorkspace,
+        b: usize,
+        dir: Direction,
+    ) -> Result<(), DsError> {
         let FlowWorkspace {
             net,
             integrator,
             state,
+            pin_cache,
             ..
         } = ws;
-        let field = &self.field;
         integrator.solve(
             |t, y, dy| {
-                let (z, w) = y.split_at(d);
-                let (dz, dw) = dy.split_at_mut(d);
-                field.eval_with_tangents(z, t, w, dz, dw, net);
+                self.field.eval_stacked(b, t, y, dy, net);
+                self.unpin(t, b, dy, net, pin_cache);
             },
             state,
             dir,
@@ -214,7 +312,10 @@ impl Flow {
         }
         let mut dv = vec![0.0; d * d];
         let FlowWorkspace {
-            net, integrator, ..
+            net,
+            integrator,
+            pin_cache,
+            ..
         } = &mut ws;
         let field = &self.field;
         integrator.solve(
@@ -223,6 +324,7 @@ impl Flow {
                 let jac = &rest[..d * d];
                 let (dz, drest) = ds.split_at_mut(d);
                 field.eval(z, t, dz, net);
+                self.unpin(t, 1, dz, net, pin_cache);
                 field.jacobian(z, t, &mut dv, net);
                 linalg::matmul_into(&dv, jac, d, &mut drest[..d * d]);
                 drest[d * d] = (0..d).map(|i| dv[i * d + i]).sum();

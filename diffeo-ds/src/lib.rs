@@ -12,15 +12,16 @@ mod tape_flow;
 mod train;
 
 pub use autograd::inverse_flow_with_jacobian;
-pub use ds::{DiffeoDs, JacobianMode, LatentDynamics};
+pub use ds::{BATCH_CHUNK, DiffeoDs, JacobianMode, LatentDynamics};
 pub use error::DsError;
 pub use flow::{Flow, FlowJacobian, FlowWorkspace};
 pub use integration::Integration;
 pub use model_file::{MODEL_FORMAT, MODEL_VERSION, Normalization, SavedModel, write_atomically};
 pub use rollout::{Rollout, RolloutConfig, TimeStepper};
 pub use train::{
-    LrSchedule, Progress, TrainConfig, TrainReport, TrainingData, loss, loss_and_gradient,
-    loss_and_gradient_sharded, train,
+    DemoSpan, LrSchedule, Minibatch, Monitor, Progress, TerminationReason, TrainConfig,
+    TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_error,
+    train,
 };
 
 /// Re-exported so users can build fields and pick solvers without naming the leaf crates.

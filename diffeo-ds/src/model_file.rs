@@ -46,6 +46,9 @@ struct ModelFile {
     integration: Integration,
     latent: LatentDynamics,
     target: Vec<f64>,
+    /// The point a pinned flow fixes (absent for an unpinned one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pin: Option<Vec<f64>>,
     normalization: Option<Normalization>,
 }
 
@@ -63,6 +66,7 @@ impl SavedModel {
             integration: self.ds.flow().integration(),
             latent: self.ds.latent().clone(),
             target: self.ds.target().to_vec(),
+            pin: self.ds.flow().pin().map(<[f64]>::to_vec),
             normalization: self.normalization.clone(),
         };
         let json = serde_json::to_vec_pretty(&file).map_err(|e| DsError::ModelFile {
@@ -109,7 +113,11 @@ impl SavedModel {
             serde_json::from_value(value).map_err(|e| bad(format!("invalid contents: {e}")))?;
         let latent = LatentDynamics::new(file.latent.dim(), file.latent.gain().to_vec())
             .map_err(|e| bad(e.to_string()))?;
-        let flow = Flow::new(file.network, file.integration).map_err(|e| bad(e.to_string()))?;
+        let flow = match file.pin {
+            Some(p) => Flow::pinned(file.network, file.integration, p),
+            None => Flow::new(file.network, file.integration),
+        }
+        .map_err(|e| bad(e.to_string()))?;
         let ds = DiffeoDs::new(flow, latent, file.target).map_err(|e| bad(e.to_string()))?;
         if let Some(n) = &file.normalization
             && (!(n.scale.is_finite() && n.scale > 0.0)

@@ -143,4 +143,86 @@ impl DiffeoDs {
             reached_target: reached,
         })
     }
+
+    /// Rollouts from many starts at once (n × d row-major `starts`), advanced in lockstep so
+    /// that every time step evaluates f for all running starts in one batched call
+    /// ([`DiffeoDs::velocities`]). Each start stops on its own once inside the stop radius.
+    /// The result equals [`DiffeoDs::rollout`] per start to rounding.
+    ///
+    /// # Errors
+    /// As [`DiffeoDs::rollout`], for the first failing start.
+    pub fn rollouts(
+        &self,
+        starts: &[f64],
+        config: &RolloutConfig,
+    ) -> Result<Vec<Rollout>, DsError> {
+        let d = self.dim();
+        crate::flow::check_batch(starts, d)?;
+        if !(config.dt.is_finite() && config.dt > 0.0) {
+            return Err(DsError::InvalidConfig(format!(
+                "rollout dt must be positive, got {}",
+                config.dt
+            )));
+        }
+        for x0 in starts.chunks_exact(d) {
+            self.flow().check_point(x0, "rollout start")?;
+        }
+        let near = |x: &[f64]| {
+            config.stop_radius.is_some_and(|r| {
+                x.iter()
+                    .zip(self.target())
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt()
+                    < r
+            })
+        };
+        let mut out: Vec<Rollout> = starts
+            .chunks_exact(d)
+            .map(|x0| Rollout {
+                dim: d,
+                states: x0.to_vec(),
+                reached_target: near(x0),
+            })
+            .collect();
+        let method = match config.stepper {
+            TimeStepper::Euler => Method::Euler,
+            TimeStepper::Rk4 => Method::Rk4Classic,
+        };
+        let tableau = method.tableau();
+        for _ in 0..config.steps {
+            let running: Vec<usize> = (0..out.len()).filter(|&i| !out[i].reached_target).collect();
+            if running.is_empty() {
+                break;
+            }
+            let mut x: Vec<f64> = running
+                .iter()
+                .flat_map(|&i| out[i].last().to_vec())
+                .collect();
+            let mut stepper = FixedStepper::new(tableau.clone(), x.len());
+            let mut failure = None;
+            stepper.step(
+                |_t, xs, dx| {
+                    if failure.is_some() {
+                        return;
+                    }
+                    match self.velocities(xs, config.mode) {
+                        Ok(f) => dx.copy_from_slice(&f),
+                        Err(e) => failure = Some(e),
+                    }
+                },
+                0.0,
+                &mut x,
+                config.dt,
+            );
+            if let Some(e) = failure {
+                return Err(e);
+            }
+            for (&i, xi) in running.iter().zip(x.chunks_exact(d)) {
+                out[i].states.extend_from_slice(xi);
+                out[i].reached_target = near(xi);
+            }
+        }
+        Ok(out)
+    }
 }

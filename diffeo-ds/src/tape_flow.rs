@@ -46,15 +46,25 @@ impl State for TapeState {
     }
 }
 
-/// The right-hand side on the tape: (z, w) ↦ (v(t, z), Dv(t, z)·wᵢ).
+/// The right-hand side on the tape: (z, w) ↦ (v(t, z), Dv(t, z)·wᵢ), with
+/// v(t, z) = N(z, t) − N(pin, t) for a pinned flow.
 pub(crate) fn tape_rhs<'a>(
     net: &'a Network,
+    pin: Option<&'a [f64]>,
     params: &'a NetParams,
 ) -> impl FnMut(f64, &TapeState) -> TapeState + 'a {
     move |t, s| {
         let (v, dv) = {
             let mut tape = s.tape.borrow_mut();
-            net.forward_tape(&mut tape, params, s.parts[0], t, &s.parts[1..])
+            let (mut v, dv) = net.forward_tape(&mut tape, params, s.parts[0], t, &s.parts[1..]);
+            if let Some(p) = pin {
+                let rows = tape.value(v).rows();
+                let p = tape.constant(Matrix::from_slice(1, p.len(), p));
+                let (np, _) = net.forward_tape(&mut tape, params, p, t, &[]);
+                let neg = tape.scale(np, -1.0);
+                v = tape.add_bias_rows(v, neg, 0..rows);
+            }
+            (v, dv)
         };
         let mut parts = Vec::with_capacity(1 + dv.len());
         parts.push(v);
@@ -69,6 +79,7 @@ pub(crate) fn tape_rhs<'a>(
 /// A fixed-step solve over [0, 1] in one direction.
 pub(crate) struct Segment<'a> {
     pub(crate) net: &'a Network,
+    pub(crate) pin: Option<&'a [f64]>,
     pub(crate) tableau: &'a Tableau,
     pub(crate) steps: usize,
     pub(crate) dir: Direction,
@@ -111,7 +122,13 @@ impl Segment<'_> {
             tape: Rc::clone(&tape),
             parts: inputs.clone(),
         };
-        let out = rk_step(self.tableau, &mut tape_rhs(self.net, &params), t, &state, h);
+        let out = rk_step(
+            self.tableau,
+            &mut tape_rhs(self.net, self.pin, &params),
+            t,
+            &state,
+            h,
+        );
         StepTape {
             tape,
             inputs,

@@ -15,31 +15,94 @@ use std::time::{Duration, Instant};
 
 use neural_field::{Adam, AdamConfig, Matrix, clip_grad_norm};
 use ode_solvers::Tableau;
-use rand::SeedableRng;
 use rand::seq::SliceRandom;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
 use crate::integration::Direction;
 use crate::tape_flow::Segment;
-use crate::{DsError, Integration};
+use crate::{DsError, Integration, RolloutConfig};
 
-/// Demonstration pairs (xₖ, ẋₖ), n × d row-major each.
+/// Demonstration pairs (xₖ, ẋₖ), n × d row-major each, grouped into demonstrations (contiguous
+/// runs of rows in time order, each with its sampling interval when known).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingData {
     dim: usize,
     positions: Vec<f64>,
     velocities: Vec<f64>,
+    demos: Vec<DemoSpan>,
+}
+
+/// One demonstration inside [`TrainingData`]: rows `start..start + len`, sampled every `dt`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DemoSpan {
+    /// First row.
+    pub start: usize,
+    /// Number of rows.
+    pub len: usize,
+    /// Sampling interval in seconds, if known (needed to roll out from the demonstration).
+    pub dt: Option<f64>,
 }
 
 impl TrainingData {
-    /// Pairs from row-major positions and velocities of dimension `dim`.
+    /// Pairs from row-major positions and velocities of dimension `dim`, as one group with no
+    /// known sampling interval.
     ///
     /// # Errors
     /// Lengths that differ or are not a multiple of `dim`, no pairs, or non-finite values.
     pub fn new(dim: usize, positions: Vec<f64>, velocities: Vec<f64>) -> Result<Self, DsError> {
+        let n = positions.len().checked_div(dim).unwrap_or(0);
+        Self::with_spans(
+            dim,
+            positions,
+            velocities,
+            vec![DemoSpan {
+                start: 0,
+                len: n,
+                dt: None,
+            }],
+        )
+    }
+
+    /// Pairs from demonstrations in time order: `(positions, velocities, dt)` each, row-major
+    /// of dimension `dim`. Stratified minibatches and rollout monitoring use the grouping.
+    ///
+    /// # Errors
+    /// As [`TrainingData::new`]; a demonstration with no rows or a non-positive `dt`.
+    pub fn from_demos(dim: usize, demos: &[(&[f64], &[f64], f64)]) -> Result<Self, DsError> {
+        let (mut positions, mut velocities, mut spans) = (Vec::new(), Vec::new(), Vec::new());
+        for (i, (p, v, dt)) in demos.iter().enumerate() {
+            if dim == 0 || p.is_empty() || !p.len().is_multiple_of(dim) {
+                return Err(DsError::InvalidConfig(format!(
+                    "demonstration {i} holds no whole rows of dimension {dim}"
+                )));
+            }
+            if !(dt.is_finite() && *dt > 0.0) {
+                return Err(DsError::InvalidConfig(format!(
+                    "demonstration {i}: dt must be positive, got {dt}"
+                )));
+            }
+            spans.push(DemoSpan {
+                start: positions.len() / dim,
+                len: p.len() / dim,
+                dt: Some(*dt),
+            });
+            positions.extend_from_slice(p);
+            velocities.extend_from_slice(v);
+        }
+        Self::with_spans(dim, positions, velocities, spans)
+    }
+
+    fn with_spans(
+        dim: usize,
+        positions: Vec<f64>,
+        velocities: Vec<f64>,
+        demos: Vec<DemoSpan>,
+    ) -> Result<Self, DsError> {
         if dim == 0 {
             return Err(DsError::InvalidConfig(
                 "dimension must be at least 1".into(),
@@ -67,6 +130,7 @@ impl TrainingData {
             dim,
             positions,
             velocities,
+            demos,
         })
     }
 
@@ -95,6 +159,31 @@ impl TrainingData {
         &self.velocities
     }
 
+    /// The demonstrations (a single span for data built with [`TrainingData::new`]).
+    pub fn demos(&self) -> &[DemoSpan] {
+        &self.demos
+    }
+
+    /// Rows `span.start..span.start + span.len` of the positions.
+    pub fn demo_positions(&self, span: &DemoSpan) -> &[f64] {
+        &self.positions[span.start * self.dim..(span.start + span.len) * self.dim]
+    }
+
+    /// The rows `rows` as new data (one group, no sampling interval).
+    fn subset(&self, rows: &[usize]) -> Self {
+        let (positions, velocities) = self.gather(rows);
+        Self {
+            dim: self.dim,
+            positions,
+            velocities,
+            demos: vec![DemoSpan {
+                start: 0,
+                len: rows.len(),
+                dt: None,
+            }],
+        }
+    }
+
     fn gather(&self, rows: &[usize]) -> (Vec<f64>, Vec<f64>) {
         let d = self.dim;
         let pick = |src: &[f64]| {
@@ -103,6 +192,23 @@ impl TrainingData {
                 .collect()
         };
         (pick(&self.positions), pick(&self.velocities))
+    }
+
+    /// Every demonstration's rows at a stride of ⌊len / per_demo⌋ (at least 1) from `offset(span,
+    /// stride)`: `per_demo` evenly spread rows per demonstration (all of a shorter one).
+    fn stratified_rows(
+        &self,
+        per_demo: usize,
+        mut offset: impl FnMut(usize) -> usize,
+    ) -> Vec<usize> {
+        let mut rows = Vec::new();
+        for span in &self.demos {
+            let take = per_demo.min(span.len);
+            let stride = (span.len / take).max(1);
+            let o = offset(stride).min(span.len - 1 - (take - 1) * stride);
+            rows.extend((0..take).map(|i| span.start + o + i * stride));
+        }
+        rows
     }
 }
 
@@ -132,9 +238,10 @@ fn check_dim(ds: &DiffeoDs, data: &TrainingData) -> Result<(), DsError> {
     Ok(())
 }
 
-/// Bytes of step tapes a segment may keep alive for its reverse sweep (per shard); beyond
-/// this, steps are recomputed (memory stays bounded whatever the step count).
-const TAPE_BUDGET_BYTES: usize = 128 << 20;
+/// Bytes of step tapes one gradient evaluation may keep alive for its reverse sweep, shared by
+/// its shards (each segment of a shard gets its share); beyond this, steps are recomputed one
+/// at a time, so memory stays bounded whatever the batch and step count.
+const TAPE_BUDGET_BYTES: usize = 512 << 20;
 
 /// The loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² with f from the `Tangent` construction, and its exact
 /// gradient with respect to the network's flat parameter vector (single-threaded).
@@ -198,18 +305,17 @@ pub fn loss_and_gradient_sharded(
             &positions[a * d..b * d],
             &velocities[a * d..b * d],
             m,
+            TAPE_BUDGET_BYTES / shards,
         )
     };
+    // Shards run on rayon's persistent workers, not on threads spawned per call: the tape's
+    // buffer pool is per thread, and a fresh thread starts with an empty one (profiled: with
+    // spawned threads two shards were slower than one, the time going to page faults and
+    // zeroing fresh buffers).
     let parts: Vec<Result<(f64, Vec<f64>), DsError>> = if shards == 1 {
         bounds.iter().map(run).collect()
     } else {
-        std::thread::scope(|scope| {
-            let handles: Vec<_> = bounds.iter().map(|b| scope.spawn(move || run(b))).collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|p| std::panic::resume_unwind(p)))
-                .collect()
-        })
+        bounds.par_iter().map(run).collect()
     };
     let mut value = 0.0;
     let mut grad = vec![0.0; ds.flow().field().num_params()];
@@ -241,6 +347,7 @@ fn shard_loss_and_gradient(
     positions: &[f64],
     velocities: &[f64],
     m_total: usize,
+    tape_budget: usize,
 ) -> Result<(f64, Vec<f64>), DsError> {
     let d = ds.dim();
     let m = positions.len() / d;
@@ -252,11 +359,12 @@ fn shard_loss_and_gradient(
     stacked.extend_from_slice(ds.target());
     let back = Segment {
         net,
+        pin: ds.flow().pin(),
         tableau,
         steps,
         dir: Direction::Backward,
     };
-    let back_points = back.run(vec![Matrix::from_vec(m + 1, d, stacked)], TAPE_BUDGET_BYTES);
+    let back_points = back.run(vec![Matrix::from_vec(m + 1, d, stacked)], tape_budget);
     let latent = &back_points.last()[0];
     let y_star = latent.row(m).to_vec();
 
@@ -270,11 +378,12 @@ fn shard_loss_and_gradient(
     // 3. Forward solve of [z, w]: w₁ = J_1(y) f0(y) = f(x).
     let fwd = Segment {
         net,
+        pin: ds.flow().pin(),
         tableau,
         steps,
         dir: Direction::Forward,
     };
-    let fwd_points = fwd.run(vec![ys, w0], TAPE_BUDGET_BYTES);
+    let fwd_points = fwd.run(vec![ys, w0], tape_budget);
     let f = &fwd_points.last()[1];
 
     // The shard's loss and its adjoint 2 (f − ẋ) / M.
@@ -358,28 +467,68 @@ impl LrSchedule {
     }
 }
 
+/// Which pairs each Adam step sees.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Minibatch {
+    /// Every pair, every step.
+    Full,
+    /// `size` pairs per step, drawn without replacement from a reshuffled order (epochs).
+    Shuffled {
+        /// Pairs per step.
+        size: usize,
+    },
+    /// A fresh stratified draw every step: from each demonstration of length T, the rows
+    /// o, o + s, …, with stride s = ⌊T / per_demo⌋ and a random offset o ∈ [0, s).
+    Stratified {
+        /// Pairs drawn from each demonstration per step.
+        per_demo: usize,
+    },
+}
+
+/// What decides which parameters [`train`] keeps (and what patience watches).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
+pub enum Monitor {
+    /// The training loss (or the validation loss, when given) on a fixed subset of at most
+    /// `points_per_demo` evenly spaced pairs per demonstration (`None`: every pair).
+    Loss {
+        /// Pairs per demonstration in the fixed subset.
+        points_per_demo: Option<usize>,
+    },
+    /// The evaluation protocol itself: the mean index-aligned squared error of explicit Euler
+    /// rollouts from each training demonstration's start, with its dt and length, against the
+    /// demonstration. Needs demonstrations with a sampling interval
+    /// ([`TrainingData::from_demos`]).
+    Rollout,
+}
+
 /// Settings of [`train`].
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainConfig {
-    /// Number of Adam steps.
+    /// Number of Adam steps (at most; see `budget_seconds`).
     pub iterations: usize,
+    /// Wall-clock budget: stop after the step that exceeds it (`None`: no budget).
+    pub budget_seconds: Option<f64>,
     /// Base learning rate.
     pub learning_rate: f64,
     /// Learning-rate schedule.
     pub schedule: LrSchedule,
-    /// Points per minibatch; `None` uses the full batch every step.
-    pub batch_size: Option<usize>,
+    /// Which pairs each step sees.
+    pub minibatch: Minibatch,
     /// Clip the gradient's Euclidean norm to this (none if `None`).
     pub grad_clip: Option<f64>,
     /// Adam's decoupled weight decay.
     pub weight_decay: f64,
-    /// Seed of the minibatch shuffling.
+    /// Seed of the minibatch draws.
     pub seed: u64,
-    /// Evaluate the full training (and validation) loss every this many iterations, keeping
-    /// the best parameters seen.
+    /// Evaluate the monitored criterion every this many iterations, keeping the best
+    /// parameters seen.
     pub eval_every: usize,
-    /// Stop after this many evaluations without improvement of the monitored loss.
+    /// What selects the kept parameters.
+    pub monitor: Monitor,
+    /// Stop after this many evaluations without improvement of the monitored criterion.
     pub patience: Option<usize>,
     /// Consecutive non-finite steps tolerated (each rolls back and halves the rate).
     pub max_retries: usize,
@@ -392,15 +541,19 @@ impl Default for TrainConfig {
     fn default() -> Self {
         Self {
             iterations: 1000,
+            budget_seconds: None,
             learning_rate: 5e-3,
             schedule: LrSchedule::Cosine {
                 final_fraction: 0.05,
             },
-            batch_size: None,
+            minibatch: Minibatch::Full,
             grad_clip: Some(10.0),
             weight_decay: 0.0,
             seed: 0,
             eval_every: 25,
+            monitor: Monitor::Loss {
+                points_per_demo: None,
+            },
             patience: None,
             max_retries: 8,
             threads: 2,
@@ -421,8 +574,26 @@ impl TrainConfig {
                 self.learning_rate
             ));
         }
-        if self.batch_size == Some(0) {
-            return bad("batch_size must be at least 1".into());
+        match self.minibatch {
+            Minibatch::Shuffled { size: 0 } => {
+                return bad("minibatch size must be at least 1".into());
+            }
+            Minibatch::Stratified { per_demo: 0 } => {
+                return bad("minibatch per_demo must be at least 1".into());
+            }
+            _ => {}
+        }
+        if self.monitor
+            == (Monitor::Loss {
+                points_per_demo: Some(0),
+            })
+        {
+            return bad("monitor points_per_demo must be at least 1".into());
+        }
+        if let Some(b) = self.budget_seconds
+            && !(b.is_finite() && b > 0.0)
+        {
+            return bad(format!("budget_seconds must be positive, got {b}"));
         }
         if self.threads == 0 {
             return bad("threads must be at least 1".into());
@@ -445,6 +616,50 @@ impl TrainConfig {
     }
 }
 
+/// The mean over `data`'s demonstrations of the index-aligned squared error of an explicit
+/// Euler rollout from the demonstration's start (its dt, its length) against it: the LASA
+/// evaluation's MSE, on the training demonstrations.
+///
+/// # Errors
+/// A demonstration without a sampling interval; a failed rollout.
+pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
+    check_dim(ds, data)?;
+    let d = data.dim();
+    let mut total = 0.0;
+    // Demonstrations with the same dt and length roll out in lockstep (one batched f per step).
+    let mut groups: Vec<((u64, usize), Vec<&DemoSpan>)> = Vec::new();
+    for span in data.demos() {
+        let Some(dt) = span.dt else {
+            return Err(DsError::InvalidConfig(
+                "rollout monitoring needs demonstrations with a sampling interval".into(),
+            ));
+        };
+        let key = (dt.to_bits(), span.len);
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, g)) => g.push(span),
+            None => groups.push((key, vec![span])),
+        }
+    }
+    for ((dt_bits, len), spans) in groups {
+        let starts: Vec<f64> = spans
+            .iter()
+            .flat_map(|s| data.demo_positions(s)[..d].to_vec())
+            .collect();
+        let config = RolloutConfig::euler(f64::from_bits(dt_bits), len - 1);
+        let rollouts = ds.rollouts(&starts, &config)?;
+        for (span, r) in spans.iter().zip(&rollouts) {
+            let demo = data.demo_positions(span);
+            let sq: f64 = demo
+                .iter()
+                .zip(&r.states)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum();
+            total += sq / len as f64;
+        }
+    }
+    Ok(total / data.demos().len() as f64)
+}
+
 /// What the observer sees after every iteration.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Progress {
@@ -462,14 +677,29 @@ pub struct Progress {
     pub elapsed: Duration,
 }
 
+/// Why [`train`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerminationReason {
+    /// All planned iterations ran.
+    #[default]
+    Iterations,
+    /// The wall-clock budget ran out.
+    Budget,
+    /// The monitored criterion stopped improving.
+    Patience,
+    /// The observer asked to stop.
+    Interrupted,
+}
+
 /// What [`train`] did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainReport {
     /// Full training loss before the first step.
     pub initial_loss: f64,
-    /// Best monitored loss (validation if given, else full training loss).
+    /// Best monitored criterion (see [`Monitor`]).
     pub best_loss: f64,
-    /// Full training loss of the returned (best) parameters.
+    /// Training loss (on the monitor's subset) of the returned (best) parameters.
     pub final_train_loss: f64,
     /// Iteration at which the best parameters were seen (0 = the start).
     pub best_iteration: usize,
@@ -477,8 +707,11 @@ pub struct TrainReport {
     pub iterations_run: usize,
     /// Steps rolled back for non-finite loss or gradient.
     pub rollbacks: usize,
-    /// True if stopped by patience or the observer before `iterations`.
+    /// True if stopped by patience, the budget or the observer before `iterations`.
     pub stopped_early: bool,
+    /// Why training stopped.
+    #[serde(default)]
+    pub termination: TerminationReason,
     /// (iteration, monitored loss) at every evaluation.
     pub history: Vec<(usize, f64)>,
     /// Wall-clock seconds.
@@ -508,11 +741,21 @@ pub fn train(
     }
     let start = Instant::now();
     let mode = JacobianMode::Tangent;
+    // The fixed subsets the loss monitor evaluates (evenly spaced, offset 0).
+    let subset = |set: &TrainingData| match config.monitor {
+        Monitor::Loss {
+            points_per_demo: Some(k),
+        } => set.subset(&set.stratified_rows(k, |_| 0)),
+        _ => set.clone(),
+    };
+    let train_subset = subset(data);
+    let val_subset = validation.map(subset);
     let monitored = |ds: &DiffeoDs| -> Result<(f64, f64), DsError> {
-        let train_loss = loss(ds, data, mode)?;
-        let mon = match validation {
-            Some(v) => loss(ds, v, mode)?,
-            None => train_loss,
+        let train_loss = loss(ds, &train_subset, mode)?;
+        let mon = match (config.monitor, &val_subset) {
+            (Monitor::Rollout, _) => rollout_error(ds, validation.unwrap_or(data))?,
+            (_, Some(v)) => loss(ds, v, mode)?,
+            (_, None) => train_loss,
         };
         Ok((train_loss, mon))
     };
@@ -531,7 +774,6 @@ pub fn train(
     });
     let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
     let n = data.len();
-    let batch = config.batch_size.unwrap_or(n).min(n);
     let mut order: Vec<usize> = (0..n).collect();
     let mut cursor = n; // forces a shuffle on the first minibatch
     let mut backoff = 1.0;
@@ -539,18 +781,23 @@ pub fn train(
     let mut rollbacks = 0;
     let mut last_good = best_params.clone();
     let mut iterations_run = 0;
-    let mut stopped_early = false;
+    let mut stop = None;
 
     for it in 0..config.iterations {
-        let rows: Vec<usize> = if batch == n {
-            order.clone()
-        } else {
-            if cursor + batch > n {
-                order.shuffle(&mut rng);
-                cursor = 0;
+        let rows: Vec<usize> = match config.minibatch {
+            Minibatch::Full => order.clone(),
+            Minibatch::Shuffled { size } => {
+                let size = size.min(n);
+                if cursor + size > n {
+                    order.shuffle(&mut rng);
+                    cursor = 0;
+                }
+                cursor += size;
+                order[cursor - size..cursor].to_vec()
             }
-            cursor += batch;
-            order[cursor - batch..cursor].to_vec()
+            Minibatch::Stratified { per_demo } => {
+                data.stratified_rows(per_demo, |stride| rng.random_range(0..stride))
+            }
         };
         let (xs, vs) = data.gather(&rows);
         let lr = config.learning_rate * config.schedule.factor(it, config.iterations) * backoff;
@@ -603,18 +850,32 @@ pub fn train(
             Err(e) => return Err(e),
         };
         iterations_run = it + 1;
-        if (it + 1) % config.eval_every == 0 || it + 1 == config.iterations {
+        let over_budget = config
+            .budget_seconds
+            .is_some_and(|b| start.elapsed().as_secs_f64() >= b);
+        let last = it + 1 == config.iterations || over_budget;
+        if (it + 1) % config.eval_every == 0 || last {
             ds.refresh_latent_target()?;
-            let (train_loss, mon) = monitored(ds)?;
-            history.push((it + 1, mon));
-            if mon < best_loss {
-                best_loss = mon;
-                best_train = train_loss;
-                best_iteration = it + 1;
-                best_params = ds.flow().field().params().to_vec();
-                evals_since_best = 0;
-            } else {
-                evals_since_best += 1;
+            // A monitored criterion that cannot be computed (a rollout that left the finite
+            // numbers) counts as no improvement rather than ending the run.
+            match monitored(ds) {
+                Ok((train_loss, mon)) if mon.is_finite() => {
+                    history.push((it + 1, mon));
+                    if mon < best_loss {
+                        best_loss = mon;
+                        best_train = train_loss;
+                        best_iteration = it + 1;
+                        best_params = ds.flow().field().params().to_vec();
+                        evals_since_best = 0;
+                    } else {
+                        evals_since_best += 1;
+                    }
+                }
+                Ok(_) | Err(DsError::NonFinite { .. } | DsError::SingularJacobian { .. }) => {
+                    history.push((it + 1, f64::NAN));
+                    evals_since_best += 1;
+                }
+                Err(e) => return Err(e),
             }
         }
         let progress = Progress {
@@ -626,16 +887,24 @@ pub fn train(
             elapsed: start.elapsed(),
         };
         if observer(&progress).is_break() {
-            stopped_early = it + 1 < config.iterations;
+            stop = Some(TerminationReason::Interrupted);
+            break;
+        }
+        if over_budget {
+            stop = Some(TerminationReason::Budget);
             break;
         }
         if config.patience.is_some_and(|p| evals_since_best >= p) {
-            stopped_early = true;
+            stop = Some(TerminationReason::Patience);
             break;
         }
     }
     ds.flow_mut().field_mut().set_params(&best_params);
     ds.refresh_latent_target()?;
+    let termination = match stop {
+        Some(r) if iterations_run < config.iterations => r,
+        _ => TerminationReason::Iterations,
+    };
     Ok(TrainReport {
         initial_loss,
         best_loss,
@@ -643,7 +912,8 @@ pub fn train(
         best_iteration,
         iterations_run,
         rollbacks,
-        stopped_early,
+        stopped_early: termination != TerminationReason::Iterations,
+        termination,
         history,
         seconds: start.elapsed().as_secs_f64(),
     })

@@ -102,3 +102,26 @@ fn bad_input_is_a_typed_error() {
     );
     assert!(ds.velocities(&[0.0; 3], JacobianMode::Tangent).is_err());
 }
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig::with_cases(24))]
+
+    /// A pinned flow fixes its point for any parameters: φ_1(x*) = x*, y* = x*, and x* is an
+    /// equilibrium in every mode.
+    #[test]
+    fn a_pinned_flow_fixes_the_target(
+        seed in 0u64..10_000,
+        target in proptest::collection::vec(-0.8f64..0.8, 2),
+    ) {
+        let flow = Flow::pinned(crate::common::mlp(2, 2, 16, seed), rk4(10), target.clone())
+            .unwrap();
+        let image = flow.flow(&target).unwrap();
+        proptest::prop_assert!(dist(&image, &target) <= 1e-15, "{image:?} vs {target:?}");
+        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), target.clone()).unwrap();
+        proptest::prop_assert!(dist(ds.latent_target(), &target) <= 1e-15);
+        for mode in JacobianMode::ALL {
+            let f = ds.velocity(&target, mode).unwrap();
+            proptest::prop_assert!(f.iter().all(|v| v.abs() <= 1e-12), "{mode}: {f:?}");
+        }
+    }
+}

@@ -12,6 +12,10 @@ fn loss_at(ds: &DiffeoDs, params: &[f64], xs: &[f64], vs: &[f64]) -> f64 {
 }
 
 fn check(architecture: Architecture, seed: u64) {
+    check_flow(architecture, seed, false);
+}
+
+fn check_flow(architecture: Architecture, seed: u64, pinned: bool) {
     let net = Network::new(NetworkSpec {
         architecture,
         activation: Activation::Tanh,
@@ -21,9 +25,14 @@ fn check(architecture: Architecture, seed: u64) {
         spectral_norm: None,
     })
     .unwrap();
-    let flow = Flow::new(net, rk4(3)).unwrap();
+    let target = vec![0.1, -0.1];
+    let flow = if pinned {
+        Flow::pinned(net, rk4(3), target.clone()).unwrap()
+    } else {
+        Flow::new(net, rk4(3)).unwrap()
+    };
     let latent = LatentDynamics::new(2, vec![1.5, 0.2, 0.2, 0.8]).unwrap();
-    let ds = DiffeoDs::new(flow, latent, vec![0.1, -0.1]).unwrap();
+    let ds = DiffeoDs::new(flow, latent, target).unwrap();
     let xs = [0.5, 0.2, -0.3, 0.4, 0.1, -0.6, -0.2, -0.1];
     let vs = [-1.0, 0.3, 0.2, -0.5, 0.0, 0.9, 0.4, 0.1];
     let (value, grad) = loss_and_gradient(&ds, &xs, &vs).unwrap();
@@ -58,6 +67,18 @@ fn gradient_through_the_solver_matches_finite_differences_mlp() {
             width: 5,
         },
         3,
+    );
+}
+
+#[test]
+fn gradient_of_a_pinned_flow_matches_finite_differences() {
+    check_flow(
+        Architecture::Mlp {
+            hidden_layers: 2,
+            width: 5,
+        },
+        6,
+        true,
     );
 }
 

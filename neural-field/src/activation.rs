@@ -22,7 +22,7 @@ pub enum Activation {
     Swish,
 }
 
-// Range reduction of [`exp_poly`] and [`tanh_fast4`]: x = k ln 2 + r with ln 2 split in a high
+// Range reduction of [`exp_poly`]: x = k ln 2 + r with ln 2 split in a high
 // and a low part, and k rounded by adding 1.5 · 2⁵².
 const LOG2_E: f64 = std::f64::consts::LOG2_E;
 const LN2_HI: f64 = 0.693_147_180_369_123_8;
@@ -35,13 +35,22 @@ const ROUND: f64 = 6_755_399_441_055_744.0;
 #[inline]
 pub(crate) fn exp_poly(x: f64) -> f64 {
     let x = x.clamp(-708.0, 709.0);
-    let k = (x * LOG2_E + ROUND) - ROUND;
+    let kr = x * LOG2_E + ROUND;
+    let k = kr - ROUND;
     let r = (x - k * LN2_HI) - k * LN2_LO;
     let mut p = 1.0 / 6_227_020_800.0; // 1/13!
     for c in EXP_TAYLOR {
         p = p * r + c;
     }
-    p * f64::from_bits(((k as i64 + 1023) as u64) << 52)
+    p * pow2_rounded(kr)
+}
+
+/// 2ᵏ for k + 1.5 · 2⁵² given as `kr` (its low mantissa bits hold k): the exponent field is
+/// k + 1023. The same value as an f64 → i64 conversion of k, without one, so loops over
+/// slices vectorise.
+#[inline]
+fn pow2_rounded(kr: f64) -> f64 {
+    f64::from_bits(kr.to_bits().wrapping_add(1023) << 52)
 }
 
 /// tanh z = sign(z) · (1 − 2 / (e^{2|z|} + 1)) with [`exp_poly`]: absolute error within a few
@@ -51,30 +60,6 @@ pub(crate) fn exp_poly(x: f64) -> f64 {
 pub(crate) fn tanh_fast(z: f64) -> f64 {
     let e = exp_poly(2.0 * z.abs());
     (1.0 - 2.0 / (e + 1.0)).copysign(z)
-}
-
-/// [`tanh_fast`] on four independent lanes at once: the same arithmetic per element (so the
-/// same bits), but the four Horner chains interleave instead of waiting on one another.
-#[inline]
-pub(crate) fn tanh_fast4(z: [f64; 4]) -> [f64; 4] {
-    let x = z.map(|v| (2.0 * v.abs()).clamp(-708.0, 709.0));
-    let k = x.map(|v| (v * LOG2_E + ROUND) - ROUND);
-    let mut r = [0.0; 4];
-    for l in 0..4 {
-        r[l] = (x[l] - k[l] * LN2_HI) - k[l] * LN2_LO;
-    }
-    let mut p = [1.0 / 6_227_020_800.0; 4];
-    for c in EXP_TAYLOR {
-        for l in 0..4 {
-            p[l] = p[l] * r[l] + c;
-        }
-    }
-    let mut out = [0.0; 4];
-    for l in 0..4 {
-        let e = p[l] * f64::from_bits(((k[l] as i64 + 1023) as u64) << 52);
-        out[l] = (1.0 - 2.0 / (e + 1.0)).copysign(z[l]);
-    }
-    out
 }
 
 /// Taylor coefficients 1/12!, …, 1/0! of eʳ after the leading 1/13!.
@@ -167,26 +152,6 @@ impl Activation {
         self.value_d1(z).1
     }
 
-    /// (σ(z), σ′(z)) for four values (lane-interleaved for tanh; same bits as
-    /// [`Activation::value_d1`]).
-    #[inline]
-    pub(crate) fn value_d1_4(self, z: [f64; 4]) -> ([f64; 4], [f64; 4]) {
-        match self {
-            Self::Tanh => {
-                let y = tanh_fast4(z);
-                (y, y.map(|v| 1.0 - v * v))
-            }
-            _ => {
-                let mut y = [0.0; 4];
-                let mut d = [0.0; 4];
-                for l in 0..4 {
-                    (y[l], d[l]) = self.value_d1(z[l]);
-                }
-                (y, d)
-            }
-        }
-    }
-
     /// (σ′(z), σ″(z)).
     #[inline]
     pub fn d1_d2(self, z: f64) -> (f64, f64) {
@@ -245,6 +210,53 @@ impl Activation {
         }
     }
 
+    /// σ and σ′ over a slice, in place: `zy[e] ← σ(zy[e])`, `d1[e] ← σ′(zy[e])`. One loop per
+    /// activation, so the compiler vectorises tanh's (its exp is branch-free and inlined).
+    ///
+    /// # Panics
+    /// If the lengths differ.
+    pub fn apply_d1(self, zy: &mut [f64], d1: &mut [f64]) {
+        assert_eq!(zy.len(), d1.len(), "apply_d1: lengths differ");
+        match self {
+            Self::Tanh => {
+                for (v, di) in zy.iter_mut().zip(d1.iter_mut()) {
+                    let t = tanh_fast(*v);
+                    (*v, *di) = (t, 1.0 - t * t);
+                }
+            }
+            _ => {
+                for (v, di) in zy.iter_mut().zip(d1.iter_mut()) {
+                    (*v, *di) = self.value_d1(*v);
+                }
+            }
+        }
+    }
+
+    /// σ, σ′ and σ″ over a slice, in place (see [`Activation::apply_d1`]).
+    ///
+    /// # Panics
+    /// If the lengths differ.
+    pub fn apply_d1_d2(self, zy: &mut [f64], d1: &mut [f64], d2: &mut [f64]) {
+        assert!(
+            d1.len() == zy.len() && d2.len() == zy.len(),
+            "apply_d1_d2: lengths differ"
+        );
+        match self {
+            Self::Tanh => {
+                for ((v, d1i), d2i) in zy.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut()) {
+                    let t = tanh_fast(*v);
+                    let d = 1.0 - t * t;
+                    (*v, *d1i, *d2i) = (t, d, -2.0 * t * d);
+                }
+            }
+            _ => {
+                for ((v, d1i), d2i) in zy.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut()) {
+                    (*v, *d1i, *d2i) = self.value_d1_d2(*v);
+                }
+            }
+        }
+    }
+
     /// A global Lipschitz constant of σ (an upper bound on |σ′|).
     pub fn lipschitz(self) -> f64 {
         match self {
@@ -275,12 +287,15 @@ mod tests {
                 && tanh_fast(-1e4).to_bits() == (-1.0_f64).to_bits()
         );
         assert!(tanh_fast(0.0).abs() < 1e-300 && exp_poly(-1e4) < 1e-300);
-        for i in -2000..2000 {
-            let z = [0.01, -0.37, 1.3, -7.0].map(|a: f64| a * f64::from(i) * 1e-2);
-            let four = tanh_fast4(z);
-            for l in 0..4 {
-                assert_eq!(four[l].to_bits(), tanh_fast(z[l]).to_bits());
-            }
+        let z: Vec<f64> = (-2000..2000).map(|i| f64::from(i) * 3.7e-3).collect();
+        let (mut y, mut d1, mut d2) = (z.clone(), vec![0.0; z.len()], vec![0.0; z.len()]);
+        Activation::Tanh.apply_d1_d2(&mut y, &mut d1, &mut d2);
+        for (e, &zi) in z.iter().enumerate() {
+            let (ys, d1s, d2s) = Activation::Tanh.value_d1_d2(zi);
+            assert_eq!(
+                [y[e], d1[e], d2[e]].map(f64::to_bits),
+                [ys, d1s, d2s].map(f64::to_bits)
+            );
         }
     }
 }

@@ -22,8 +22,9 @@ thread_local! {
     static POOL: RefCell<BufferPool> = RefCell::new(BufferPool::default());
 }
 
-/// A zeroed buffer of `len`, recycled when large.
-fn zeroed_buffer(len: usize) -> Vec<f64> {
+/// A buffer of `len` whose contents are unspecified: a recycled one when large (holding the
+/// values of its last use), else fresh zeros. Callers overwrite every entry.
+fn pooled_buffer(len: usize) -> Vec<f64> {
     if len >= POOL_MIN_LEN {
         let reused = POOL
             .try_with(|p| {
@@ -39,12 +40,21 @@ fn zeroed_buffer(len: usize) -> Vec<f64> {
             .ok()
             .flatten();
         if let Some(mut b) = reused {
-            b.clear();
+            // Shrinking keeps the old values; growing within capacity fills with zeros.
             b.resize(len, 0.0);
             return b;
         }
     }
     vec![0.0; len]
+}
+
+/// A zeroed buffer of `len`, recycled when large.
+fn zeroed_buffer(len: usize) -> Vec<f64> {
+    let mut b = pooled_buffer(len);
+    if len >= POOL_MIN_LEN {
+        b.fill(0.0);
+    }
+    b
 }
 
 fn recycle(buf: Vec<f64>) {
@@ -76,7 +86,7 @@ pub struct Matrix {
 
 impl Clone for Matrix {
     fn clone(&self) -> Self {
-        let mut data = zeroed_buffer(self.data.len());
+        let mut data = pooled_buffer(self.data.len());
         data.copy_from_slice(&self.data);
         Self {
             rows: self.rows,
@@ -102,9 +112,19 @@ impl Matrix {
         }
     }
 
+    /// A `rows × cols` matrix whose entries are unspecified (a recycled buffer's old values):
+    /// for results that overwrite every entry, without paying for zeroing first.
+    pub(crate) fn scratch(rows: usize, cols: usize) -> Self {
+        Self {
+            rows,
+            cols,
+            data: pooled_buffer(rows * cols),
+        }
+    }
+
     /// A `rows × cols` matrix with every entry equal to `value`.
     pub fn filled(rows: usize, cols: usize, value: f64) -> Self {
-        let mut m = Self::zeros(rows, cols);
+        let mut m = Self::scratch(rows, cols);
         m.data.fill(value);
         m
     }

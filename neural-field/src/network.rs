@@ -7,6 +7,7 @@ use faer::Accum;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// The ε inside layer normalisation's √(σ² + ε).
 pub const LAYER_NORM_EPS: f64 = 1e-5;
@@ -247,7 +248,12 @@ pub struct Network {
     /// Power-iteration vectors (u, v) per weight matrix, in `weight_indices` order.
     sn_vectors: Vec<(Vec<f64>, Vec<f64>)>,
     max_width: usize,
+    /// Identifies the effective parameter values (see [`Network::version`]).
+    version: u64,
 }
+
+/// Source of [`Network::version`] values, unique within the process.
+static NEXT_VERSION: AtomicU64 = AtomicU64::new(1);
 
 impl Network {
     /// Builds and initialises a network from its spec.
@@ -309,8 +315,10 @@ impl Network {
             params,
             sn_vectors,
             max_width,
+            version: 0,
         };
         net.update_spectral_norm();
+        net.refresh_effective();
         Ok(net)
     }
 
@@ -435,7 +443,16 @@ impl Network {
         self.refresh_effective();
     }
 
+    /// An identifier of the current effective parameters: it changes whenever they do (every
+    /// [`Network::set_params`] or spectral-norm update draws a new one, unique within the
+    /// process), and clones share it. Equal versions therefore mean equal parameters, so
+    /// callers can cache values computed from the network.
+    pub fn version(&self) -> u64 {
+        self.version
+    }
+
     fn refresh_effective(&mut self) {
+        self.version = NEXT_VERSION.fetch_add(1, Ordering::Relaxed);
         self.effective.copy_from_slice(&self.params);
         let Some(sn) = self.spec.spectral_norm else {
             return;
@@ -701,6 +718,41 @@ impl Network {
         tangents_out.copy_from_slice(&out[d..]);
     }
 
+    /// v and tangents for `b` points at once on a block-major stack: `input` holds
+    /// `[X; T₁; …; T_k]`, each block `b × d` row-major (for one point, `[x, t₁, …, t_k]`), and
+    /// `output` receives `[V; Dv·T₁; …; Dv·T_k]` in the same layout. One matrix product per
+    /// layer for the whole stack; no allocation after the workspace warms up.
+    ///
+    /// # Panics
+    /// If `input` is not `(1 + k)·b·d` long for some k, or `output` differs in length.
+    #[track_caller]
+    pub fn eval_stacked(
+        &self,
+        b: usize,
+        t: f64,
+        input: &[f64],
+        output: &mut [f64],
+        ws: &mut Workspace,
+    ) {
+        let d = self.spec.input_dim;
+        assert!(
+            b > 0 && input.len().is_multiple_of(b * d) && output.len() == input.len(),
+            "eval_stacked: input and output must be (1 + k)·{b}·{d} long"
+        );
+        let k = input.len() / (b * d) - 1;
+        self.run(
+            b,
+            k,
+            t,
+            |blk, row, buf| {
+                let at = (blk * b + row) * d;
+                buf[..d].copy_from_slice(&input[at..at + d]);
+            },
+            ws,
+        );
+        output.copy_from_slice(&ws.cur[..input.len()]);
+    }
+
     /// The input Jacobian Dv(t, x) (d × d row-major) into `jac_out`.
     ///
     /// # Panics
@@ -802,6 +854,7 @@ impl Network {
             next,
             tmp,
             stats,
+            derivs,
         } = ws;
         let mut width = d + 1;
         for blk in 0..=k {
@@ -822,7 +875,7 @@ impl Network {
                     let tw = self.tensors[w];
                     self.affine_rows(&cur[..m * width], m, b, w, bias, &mut next[..m * tw.cols]);
                     if has_act {
-                        act_jvp_in_place(&mut next[..m * tw.cols], b * tw.cols, act);
+                        act_jvp_in_place(&mut next[..m * tw.cols], b * tw.cols, act, derivs);
                     }
                     width = tw.cols;
                     std::mem::swap(cur, next);
@@ -830,7 +883,7 @@ impl Network {
                 Layer::Residual { w, b: bias } => {
                     let n = m * width;
                     self.affine_rows(&cur[..n], m, b, w, bias, &mut next[..n]);
-                    act_jvp_in_place(&mut next[..n], b * width, act);
+                    act_jvp_in_place(&mut next[..n], b * width, act, derivs);
                     cur[..n]
                         .iter_mut()
                         .zip(&next[..n])
@@ -852,7 +905,7 @@ impl Network {
                         }
                     }
                     self.affine_rows(&tmp[..n], m, b, w, bias, &mut next[..n]);
-                    act_jvp_in_place(&mut next[..n], b * width, act);
+                    act_jvp_in_place(&mut next[..n], b * width, act, derivs);
                     cur[..n]
                         .iter_mut()
                         .zip(&next[..n])
@@ -866,8 +919,8 @@ impl Network {
     fn affine_rows(&self, inp: &[f64], m: usize, b: usize, w: usize, bias: usize, out: &mut [f64]) {
         let tw = self.tensors[w];
         let wv = self.tensor(w);
-        // faer for every row count: measured as fast as or faster than a hand loop even for the
-        // 3 rows of a single point with two tangents (README, bench (a)).
+        // faer for every row count: measured faster than a hand loop of axpys even for the
+        // 3 rows of one query with two tangents (89 µs against 189 µs per backward-Jacobian query).
         let a = faer::MatRef::from_row_major_slice(inp, m, tw.rows);
         let wm = faer::MatRef::from_row_major_slice(wv, tw.rows, tw.cols);
         let o = faer::MatMut::from_row_major_slice_mut(out, m, tw.cols);
@@ -881,25 +934,12 @@ impl Network {
 }
 
 /// In place on `(1+k)` stacked blocks of `bn` entries: block 0 ← σ(Z), block i ← σ′(Z) ⊙ Żᵢ.
-fn act_jvp_in_place(buf: &mut [f64], bn: usize, act: Activation) {
+fn act_jvp_in_place(buf: &mut [f64], bn: usize, act: Activation, d1: &mut Vec<f64>) {
     let (head, tail) = buf.split_at_mut(bn);
-    let blocks = tail.len() / bn;
-    let main = bn - bn % 4;
-    for e0 in (0..main).step_by(4) {
-        let z = [head[e0], head[e0 + 1], head[e0 + 2], head[e0 + 3]];
-        let (y, d1) = act.value_d1_4(z);
-        head[e0..e0 + 4].copy_from_slice(&y);
-        for i in 0..blocks {
-            let t = &mut tail[i * bn + e0..i * bn + e0 + 4];
-            t.iter_mut().zip(&d1).for_each(|(a, d)| *a *= d);
-        }
-    }
-    for e in main..bn {
-        let (y, d1) = act.value_d1(head[e]);
-        head[e] = y;
-        for i in 0..blocks {
-            tail[i * bn + e] *= d1;
-        }
+    d1.resize(bn, 0.0);
+    act.apply_d1(head, d1);
+    for blk in tail.chunks_exact_mut(bn) {
+        blk.iter_mut().zip(d1.iter()).for_each(|(a, d)| *a *= d);
     }
 }
 
@@ -1041,6 +1081,8 @@ pub struct Workspace {
     next: Vec<f64>,
     tmp: Vec<f64>,
     stats: Vec<f64>,
+    /// σ′ of the primal rows of the current layer.
+    derivs: Vec<f64>,
 }
 
 impl Workspace {

@@ -74,7 +74,7 @@ enum Op {
     },
     Act(Var, Activation),
     ActDeriv(Var, Activation),
-    /// `derivs` holds σ′(Z) and σ″(Z) of block 0, interleaved, when a gradient is needed.
+    /// `derivs` holds σ′(Z) of block 0, followed by σ″(Z) when a gradient is needed.
     ActJvp {
         a: Var,
         rows: usize,
@@ -296,11 +296,14 @@ impl Tape {
             "linear: {rows_with_bias} bias rows > {}",
             xm.rows()
         );
-        let mut v = Matrix::zeros(xm.rows(), wm.cols());
+        let mut v = Matrix::scratch(xm.rows(), wm.cols());
+        gemm(&mut v, Accum::Replace, xm, Transpose::No, wm, Transpose::No);
         for r in 0..rows_with_bias {
-            v.row_mut(r).copy_from_slice(bm.as_slice());
+            v.row_mut(r)
+                .iter_mut()
+                .zip(bm.as_slice())
+                .for_each(|(x, b)| *x += b);
         }
-        gemm(&mut v, Accum::Add, xm, Transpose::No, wm, Transpose::No);
         self.push(
             Op::Linear {
                 x,
@@ -362,7 +365,7 @@ impl Tape {
 
     fn zip_with(&self, a: Var, b: Var, f: impl Fn(f64, f64) -> f64) -> Matrix {
         let (am, bm) = (&self.values[a.0], &self.values[b.0]);
-        let mut out = Matrix::zeros(am.rows(), am.cols());
+        let mut out = Matrix::scratch(am.rows(), am.cols());
         for ((o, &x), &y) in out
             .as_mut_slice()
             .iter_mut()
@@ -376,7 +379,7 @@ impl Tape {
 
     fn map(&self, a: Var, f: impl Fn(f64) -> f64) -> Matrix {
         let am = &self.values[a.0];
-        let mut out = Matrix::zeros(am.rows(), am.cols());
+        let mut out = Matrix::scratch(am.rows(), am.cols());
         for (o, &x) in out.as_mut_slice().iter_mut().zip(am.as_slice()) {
             *o = f(x);
         }
@@ -492,44 +495,22 @@ impl Tape {
         let bn = rows * am.cols();
         let blocks = am.rows() / rows;
         let src = am.as_slice();
-        let mut v = Matrix::zeros(am.rows(), am.cols());
+        let mut v = Matrix::scratch(am.rows(), am.cols());
         let (head, tail) = v.as_mut_slice().split_at_mut(bn);
         let needs = self.needs_grad[a.0];
-        let stride = if needs { 2 } else { 1 };
-        let mut derivs = Matrix::zeros(1, stride * bn);
-        let ds = derivs.as_mut_slice();
+        // σ′ in the first half, σ″ in the second (only when a gradient is needed).
+        let mut derivs = Matrix::scratch(1, if needs { 2 * bn } else { bn });
+        let (d1s, d2s) = derivs.as_mut_slice().split_at_mut(bn);
+        head.copy_from_slice(&src[..bn]);
         if needs {
-            let mut e0 = 0;
-            if act == Activation::Tanh {
-                // Four lanes at a time (same bits as the scalar path, faster).
-                while e0 + 4 <= bn {
-                    let z = [src[e0], src[e0 + 1], src[e0 + 2], src[e0 + 3]];
-                    let (y, d1) = act.value_d1_4(z);
-                    for l in 0..4 {
-                        head[e0 + l] = y[l];
-                        ds[2 * (e0 + l)] = d1[l];
-                        ds[2 * (e0 + l) + 1] = -2.0 * y[l] * d1[l];
-                    }
-                    e0 += 4;
-                }
-            }
-            for e in e0..bn {
-                let (y, d1, d2) = act.value_d1_d2(src[e]);
-                head[e] = y;
-                ds[2 * e] = d1;
-                ds[2 * e + 1] = d2;
-            }
+            act.apply_d1_d2(head, d1s, d2s);
         } else {
-            for e in 0..bn {
-                let (y, d1) = act.value_d1(src[e]);
-                head[e] = y;
-                ds[e] = d1;
-            }
+            act.apply_d1(head, d1s);
         }
         for i in 1..blocks {
             let blk = &mut tail[(i - 1) * bn..i * bn];
             let zi = &src[i * bn..(i + 1) * bn];
-            for ((o, z), d) in blk.iter_mut().zip(zi).zip(ds.iter().step_by(stride)) {
+            for ((o, z), d) in blk.iter_mut().zip(zi).zip(d1s.iter()) {
                 *o = d * z;
             }
         }
@@ -676,7 +657,7 @@ impl Tape {
             "slice_cols: {start}+{len} > {}",
             am.cols()
         );
-        let mut v = Matrix::zeros(am.rows(), len);
+        let mut v = Matrix::scratch(am.rows(), len);
         for r in 0..am.rows() {
             v.row_mut(r).copy_from_slice(&am.row(r)[start..start + len]);
         }
@@ -709,7 +690,7 @@ impl Tape {
         assert!(!parts.is_empty(), "stack_cols: nothing to stack");
         let rows = self.values[parts[0].0].rows();
         let cols: usize = parts.iter().map(|p| self.values[p.0].cols()).sum();
-        let mut v = Matrix::zeros(rows, cols);
+        let mut v = Matrix::scratch(rows, cols);
         let mut off = 0;
         for p in parts {
             let pm = &self.values[p.0];
@@ -1024,6 +1005,28 @@ impl Tape {
         }
     }
 
+    /// The gradient slot of `v` for an op that writes all of it: a fresh slot is left
+    /// unzeroed and comes with `Accum::Replace` (no zeroing pass), an existing one with
+    /// `Accum::Add`. `None` when `v` needs no gradient.
+    fn slot_whole<'g>(
+        &self,
+        grads: &'g mut [Option<Matrix>],
+        v: Var,
+    ) -> Option<(&'g mut Matrix, Accum)> {
+        if !self.needs_grad[v.0] {
+            return None;
+        }
+        let slot = &mut grads[v.0];
+        let accum = if slot.is_some() {
+            Accum::Add
+        } else {
+            let (r, c) = self.values[v.0].shape();
+            *slot = Some(Matrix::scratch(r, c));
+            Accum::Replace
+        };
+        slot.as_mut().map(|m| (m, accum))
+    }
+
     fn slot<'g>(&self, grads: &'g mut [Option<Matrix>], v: Var) -> Option<&'g mut Matrix> {
         if !self.needs_grad[v.0] {
             return None;
@@ -1039,11 +1042,11 @@ impl Tape {
         match &self.ops[i] {
             Op::Input => {}
             Op::MatMul(a, b) => {
-                if let Some(ga) = self.slot(grads, *a) {
-                    gemm(ga, Accum::Add, g, Transpose::No, &val[b.0], Transpose::Yes);
+                if let Some((ga, acc)) = self.slot_whole(grads, *a) {
+                    gemm(ga, acc, g, Transpose::No, &val[b.0], Transpose::Yes);
                 }
-                if let Some(gb) = self.slot(grads, *b) {
-                    gemm(gb, Accum::Add, &val[a.0], Transpose::Yes, g, Transpose::No);
+                if let Some((gb, acc)) = self.slot_whole(grads, *b) {
+                    gemm(gb, acc, &val[a.0], Transpose::Yes, g, Transpose::No);
                 }
             }
             Op::AddBias {
@@ -1063,11 +1066,11 @@ impl Tape {
                 }
             }
             Op::Add(a, b) => {
-                if let Some(ga) = self.slot(grads, *a) {
-                    add_into(ga, g);
+                if let Some((ga, acc)) = self.slot_whole(grads, *a) {
+                    add_or_copy(ga, acc, g);
                 }
-                if let Some(gb) = self.slot(grads, *b) {
-                    add_into(gb, g);
+                if let Some((gb, acc)) = self.slot_whole(grads, *b) {
+                    add_or_copy(gb, acc, g);
                 }
             }
             Op::Sub(a, b) => {
@@ -1093,9 +1096,9 @@ impl Tape {
             }
             Op::LinComb { base, terms } => {
                 if let Some(b) = base
-                    && let Some(gb) = self.slot(grads, *b)
+                    && let Some((gb, acc)) = self.slot_whole(grads, *b)
                 {
-                    add_into(gb, g);
+                    add_or_copy(gb, acc, g);
                 }
                 for (c, t) in terms {
                     if let Some(gt) = self.slot(grads, *t) {
@@ -1128,28 +1131,27 @@ impl Tape {
                     let blocks = src.len() / bn;
                     let ga = ga.as_mut_slice();
                     let (ga0, gat) = ga.split_at_mut(bn);
-                    let derivs = derivs.as_slice();
-                    for ((o, gg), d) in ga0.iter_mut().zip(&gs[..bn]).zip(derivs.chunks_exact(2)) {
-                        *o += gg * d[0];
+                    let (d1s, d2s) = derivs.as_slice().split_at(bn);
+                    for ((o, gg), d1) in ga0.iter_mut().zip(&gs[..bn]).zip(d1s) {
+                        *o += gg * d1;
                     }
                     for k in 1..blocks {
                         let gk = &gs[k * bn..(k + 1) * bn];
                         let zk = &src[k * bn..(k + 1) * bn];
                         let gak = &mut gat[(k - 1) * bn..k * bn];
                         for e in 0..bn {
-                            let (d1, d2) = (derivs[2 * e], derivs[2 * e + 1]);
-                            ga0[e] += gk[e] * zk[e] * d2;
-                            gak[e] += gk[e] * d1;
+                            ga0[e] += gk[e] * zk[e] * d2s[e];
+                            gak[e] += gk[e] * d1s[e];
                         }
                     }
                 }
             }
             Op::Linear { x, w, b, rows } => {
-                if let Some(gx) = self.slot(grads, *x) {
-                    gemm(gx, Accum::Add, g, Transpose::No, &val[w.0], Transpose::Yes);
+                if let Some((gx, acc)) = self.slot_whole(grads, *x) {
+                    gemm(gx, acc, g, Transpose::No, &val[w.0], Transpose::Yes);
                 }
-                if let Some(gw) = self.slot(grads, *w) {
-                    gemm(gw, Accum::Add, &val[x.0], Transpose::Yes, g, Transpose::No);
+                if let Some((gw, acc)) = self.slot_whole(grads, *w) {
+                    gemm(gw, acc, &val[x.0], Transpose::Yes, g, Transpose::No);
                 }
                 if let Some(gb) = self.slot(grads, *b) {
                     let gb = gb.as_mut_slice();
@@ -1445,6 +1447,14 @@ fn transpose_small(src: &[f64], dst: &mut [f64], d: usize) {
         for j in 0..d {
             dst[j * d + i] = src[i * d + j];
         }
+    }
+}
+
+/// `dst ← src` for a fresh slot (`Accum::Replace`), `dst += src` otherwise.
+fn add_or_copy(dst: &mut Matrix, accum: Accum, src: &Matrix) {
+    match accum {
+        Accum::Replace => dst.as_mut_slice().copy_from_slice(src.as_slice()),
+        Accum::Add => add_into(dst, src),
     }
 }
 

@@ -49,6 +49,9 @@ pub struct BenchArgs {
     /// shorter default schedule, see the README).
     #[arg(long, default_value_t = 1e-3)]
     sdsef_lr: f64,
+    /// SDS-EF: evenly spaced training pairs per demonstration (the release's density ≈ 250).
+    #[arg(long, default_value_t = 250)]
+    sdsef_points_per_demo: usize,
     /// SDS-EF: stop after this many steps without improvement.
     #[arg(long, default_value_t = 250)]
     sdsef_patience: usize,
@@ -142,6 +145,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ..DmpConfig::default()
         },
         ode,
+        sdsef_points_per_demo: args.sdsef_points_per_demo,
     };
     prepare_out_dir(&args.out)?;
     let config = format!(
@@ -363,7 +367,7 @@ fn method_key(method: MethodKind, settings: &CompareSettings, pre: Preprocessing
         MethodKind::Ode => settings.ode.to_toml(),
         MethodKind::SdsEf => format!(
             "{:?}; points_per_demo = {}",
-            settings.sdsef, settings.ode.points_per_demo
+            settings.sdsef, settings.sdsef_points_per_demo
         ),
         MethodKind::Dmp => format!("{:?}", settings.dmp),
     };

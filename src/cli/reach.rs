@@ -298,15 +298,20 @@ pub fn run(args: &ReachArgs) -> Result<()> {
         .collect();
     let data = TrainingData::new(3, xs, vs)?;
     let mut ds = DiffeoDs::new(
-        settings.build_flow(3)?,
+        settings.build_flow(&[0.0; 3])?,
         LatentDynamics::identity(3),
         vec![0.0; 3],
     )?;
     progress::install_ctrlc();
     let mut bar = Bar::new("train reach");
-    let report = diffeo_ds::train(&mut ds, &data, None, &settings.train_config(), |p| {
-        bar.observe(p)
-    });
+    // One path without a sampling interval per sample: monitor the velocity loss.
+    let config = diffeo_ds::TrainConfig {
+        monitor: diffeo_ds::Monitor::Loss {
+            points_per_demo: None,
+        },
+        ..settings.train_config()
+    };
+    let report = diffeo_ds::train(&mut ds, &data, None, &config, |p| bar.observe(p));
     bar.finish();
     let report = report.context("training")?;
     diffeo_ds::SavedModel {

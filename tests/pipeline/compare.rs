@@ -33,6 +33,7 @@ fn tiny() -> CompareSettings {
             ..SdsEfConfig::default()
         },
         dmp: DmpConfig::default(),
+        sdsef_points_per_demo: 10,
     }
 }
 
