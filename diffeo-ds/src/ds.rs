@@ -385,16 +385,27 @@ impl DiffeoDs {
                 || self.workspace(),
                 |ws, (x, o)| {
                     // A failing chunk is redone point by point to name the failing point.
-                    self.velocities_chunk(x, mode, o, ws).or_else(|_| {
-                        x.chunks_exact(d)
-                            .zip(o.chunks_exact_mut(d))
-                            .try_for_each(|(xi, oi)| self.velocity_into(xi, mode, oi, ws))
-                    })
+                    self.velocities_chunk(x, mode, o, ws)
+                        .or_else(|_| self.velocities_pointwise(x, mode, o, ws))
                 },
             )
             .collect();
         results.into_iter().collect::<Result<(), DsError>>()?;
         Ok(out)
+    }
+
+    /// f at each point of `xs` in turn, stopping at the first failing one.
+    fn velocities_pointwise(
+        &self,
+        xs: &[f64],
+        mode: JacobianMode,
+        out: &mut [f64],
+        ws: &mut FlowWorkspace,
+    ) -> Result<(), DsError> {
+        let d = self.dim();
+        xs.chunks_exact(d)
+            .zip(out.chunks_exact_mut(d))
+            .try_for_each(|(x, o)| self.velocity_into(x, mode, o, ws))
     }
 
     /// f at the points of one chunk (b × d row-major), all in one batched solve per pass.
@@ -408,10 +419,7 @@ impl DiffeoDs {
         let d = self.dim();
         let b = xs.len() / d;
         if mode == JacobianMode::Autograd || b == 1 {
-            return xs
-                .chunks_exact(d)
-                .zip(out.chunks_exact_mut(d))
-                .try_for_each(|(x, o)| self.velocity_into(x, mode, o, ws));
+            return self.velocities_pointwise(xs, mode, out, ws);
         }
         for x in xs.chunks_exact(d) {
             self.flow.check_point(x, "query point")?;

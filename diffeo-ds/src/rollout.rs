@@ -79,39 +79,56 @@ impl Rollout {
     }
 }
 
+impl TimeStepper {
+    /// The Runge–Kutta method of the time stepper.
+    fn method(self) -> Method {
+        match self {
+            TimeStepper::Euler => Method::Euler,
+            TimeStepper::Rk4 => Method::Rk4Classic,
+        }
+    }
+}
+
+impl RolloutConfig {
+    fn check(&self) -> Result<(), DsError> {
+        if self.dt.is_finite() && self.dt > 0.0 {
+            Ok(())
+        } else {
+            Err(DsError::InvalidConfig(format!(
+                "rollout dt must be positive, got {}",
+                self.dt
+            )))
+        }
+    }
+}
+
 impl DiffeoDs {
+    /// Whether `x` is inside the stop radius of `config` around x* (never without one).
+    fn within_stop_radius(&self, x: &[f64], config: &RolloutConfig) -> bool {
+        config.stop_radius.is_some_and(|r| {
+            x.iter()
+                .zip(self.target())
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt()
+                < r
+        })
+    }
+
     /// Integrates ẋ = f(x) from `x0`.
     ///
     /// # Errors
     /// A non-positive or non-finite `dt`; a bad start point; a failed query.
     pub fn rollout(&self, x0: &[f64], config: &RolloutConfig) -> Result<Rollout, DsError> {
         let d = self.dim();
-        if !(config.dt.is_finite() && config.dt > 0.0) {
-            return Err(DsError::InvalidConfig(format!(
-                "rollout dt must be positive, got {}",
-                config.dt
-            )));
-        }
+        config.check()?;
         self.flow().check_point(x0, "rollout start")?;
         let mut ws = self.workspace();
-        let method = match config.stepper {
-            TimeStepper::Euler => Method::Euler,
-            TimeStepper::Rk4 => Method::Rk4Classic,
-        };
-        let mut stepper = FixedStepper::new(method.tableau(), d);
+        let mut stepper = FixedStepper::new(config.stepper.method().tableau(), d);
         let mut states = Vec::with_capacity((config.steps + 1) * d);
         states.extend_from_slice(x0);
         let mut x = x0.to_vec();
-        let near = |x: &[f64]| {
-            config.stop_radius.is_some_and(|r| {
-                x.iter()
-                    .zip(self.target())
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt()
-                    < r
-            })
-        };
+        let near = |x: &[f64]| self.within_stop_radius(x, config);
         let mut reached = near(&x);
         let mut failure = None;
         for _ in 0..config.steps {
@@ -158,25 +175,11 @@ impl DiffeoDs {
     ) -> Result<Vec<Rollout>, DsError> {
         let d = self.dim();
         crate::flow::check_batch(starts, d)?;
-        if !(config.dt.is_finite() && config.dt > 0.0) {
-            return Err(DsError::InvalidConfig(format!(
-                "rollout dt must be positive, got {}",
-                config.dt
-            )));
-        }
+        config.check()?;
         for x0 in starts.chunks_exact(d) {
             self.flow().check_point(x0, "rollout start")?;
         }
-        let near = |x: &[f64]| {
-            config.stop_radius.is_some_and(|r| {
-                x.iter()
-                    .zip(self.target())
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt()
-                    < r
-            })
-        };
+        let near = |x: &[f64]| self.within_stop_radius(x, config);
         let mut out: Vec<Rollout> = starts
             .chunks_exact(d)
             .map(|x0| Rollout {
@@ -185,11 +188,7 @@ impl DiffeoDs {
                 reached_target: near(x0),
             })
             .collect();
-        let method = match config.stepper {
-            TimeStepper::Euler => Method::Euler,
-            TimeStepper::Rk4 => Method::Rk4Classic,
-        };
-        let tableau = method.tableau();
+        let tableau = config.stepper.method().tableau();
         for _ in 0..config.steps {
             let running: Vec<usize> = (0..out.len()).filter(|&i| !out[i].reached_target).collect();
             if running.is_empty() {

@@ -918,3 +918,95 @@ pub fn train(
         seconds: start.elapsed().as_secs_f64(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Flow, Integration, LatentDynamics};
+    use neural_field::{Activation, Init, Network, NetworkSpec};
+
+    fn demos(lens: &[usize]) -> TrainingData {
+        let flat: Vec<(Vec<f64>, Vec<f64>)> = lens
+            .iter()
+            .map(|&n| {
+                let p: Vec<f64> = (0..2 * n).map(|i| i as f64 * 1e-3).collect();
+                (p.clone(), p)
+            })
+            .collect();
+        let refs: Vec<(&[f64], &[f64], f64)> = flat
+            .iter()
+            .map(|(p, v)| (p.as_slice(), v.as_slice(), 0.01))
+            .collect();
+        TrainingData::from_demos(2, &refs).unwrap()
+    }
+
+    #[test]
+    fn stratified_draws_take_per_demo_rows_at_one_stride_from_each_demonstration() {
+        let data = demos(&[1000, 1000, 37]);
+        for offset in [0, 5, 32] {
+            let rows = data.stratified_rows(30, |stride| offset.min(stride - 1));
+            // 30 + 30 from the long demonstrations, and all 30 of 37 (stride 1) from the last.
+            assert_eq!(rows.len(), 90);
+            let first: Vec<usize> = rows[..30].to_vec();
+            assert!(first.windows(2).all(|w| w[1] - w[0] == 33), "{first:?}");
+            assert_eq!(first[0], offset);
+            assert!(rows[30..60].iter().all(|&r| (1000..2000).contains(&r)));
+            assert!(rows[60..].iter().all(|&r| (2000..2037).contains(&r)));
+        }
+        // A demonstration shorter than the draw gives all its rows.
+        assert_eq!(
+            demos(&[12]).stratified_rows(30, |_| 0),
+            (0..12).collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn rollout_error_of_the_identity_flow_is_the_hand_computed_euler_error() {
+        let mut spec = NetworkSpec::mlp(2, 1, 4, Activation::Tanh);
+        spec.init = Init::ZeroField;
+        let flow = Flow::new(Network::new(spec).unwrap(), Integration::default()).unwrap();
+        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+        // f(x) = −x: Euler gives x_k = (1 − dt)^k x_0. The demonstration stands still at x_0.
+        let (dt, n) = (0.1, 4);
+        let p = [0.5, -0.2].repeat(n);
+        let data = TrainingData::from_demos(2, &[(&p, &p, dt)]).unwrap();
+        let expected: f64 = (0..n)
+            .map(|k| {
+                let s = 1.0 - (1.0 - dt).powi(k as i32);
+                s * s * (0.5f64 * 0.5 + 0.2 * 0.2)
+            })
+            .sum::<f64>()
+            / n as f64;
+        let got = rollout_error(&ds, &data).unwrap();
+        assert!((got - expected).abs() <= 1e-14, "{got} vs {expected}");
+        // Data without a sampling interval cannot be rolled out.
+        let flat = TrainingData::new(2, p.clone(), p).unwrap();
+        assert!(matches!(
+            rollout_error(&ds, &flat),
+            Err(DsError::InvalidConfig(_))
+        ));
+    }
+
+    #[test]
+    fn a_wall_clock_budget_stops_training_early() {
+        let flow = Flow::new(
+            Network::new(NetworkSpec::mlp(2, 1, 8, Activation::Tanh)).unwrap(),
+            Integration::default(),
+        )
+        .unwrap();
+        let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+        let data = demos(&[200, 200]);
+        let config = TrainConfig {
+            iterations: 1_000_000,
+            budget_seconds: Some(0.2),
+            minibatch: Minibatch::Stratified { per_demo: 5 },
+            monitor: Monitor::Rollout,
+            eval_every: 10,
+            ..TrainConfig::default()
+        };
+        let report = train(&mut ds, &data, None, &config, |_| ControlFlow::Continue(())).unwrap();
+        assert_eq!(report.termination, TerminationReason::Budget);
+        assert!(report.stopped_early && report.iterations_run < 1_000_000);
+        assert!(report.best_loss <= report.history[0].1);
+    }
+}
