@@ -285,56 +285,15 @@ impl DiffeoDs {
                 got: out.len(),
             });
         }
-        match mode {
-            JacobianMode::Tangent => {
-                self.inverse_into_state(x, 1, ws)?;
-                // w_0 = f0(y) in the tangent slot.
-                let (y, w) = ws.state.split_at_mut(d);
-                self.latent.velocity_into(y, &self.latent_target, w);
-                self.flow.transport(ws, Direction::Forward)?;
-                out.copy_from_slice(&ws.state[d..2 * d]);
-            }
-            JacobianMode::Variational => {
-                self.inverse_into_state(x, d, ws)?;
-                // Tangent slot i holds column i of J (J_0 = I); f0(y) waits in the scratch.
-                let (y, cols) = ws.state.split_at_mut(d);
-                set_identity(cols, d);
-                ws.scratch.resize(d, 0.0);
-                self.latent
-                    .velocity_into(y, &self.latent_target, &mut ws.scratch);
-                self.flow.transport(ws, Direction::Forward)?;
-                out.fill(0.0);
-                for (i, f0i) in ws.scratch.iter().enumerate() {
-                    let col = &ws.state[d + i * d..d + (i + 1) * d];
-                    for (o, c) in out.iter_mut().zip(col) {
-                        *o += c * f0i;
-                    }
-                }
-            }
-            JacobianMode::BackwardJacobian => {
-                ws.state.clear();
-                ws.state.extend_from_slice(x);
-                ws.state.resize(d + d * d, 0.0);
-                set_identity(&mut ws.state[d..], d);
-                self.flow.transport(ws, Direction::Backward)?;
-                let (y, cols) = ws.state.split_at(d);
-                // K[r][c] = ∂ψ_r/∂x_c is row r of column c.
-                ws.matrix.clear();
-                ws.matrix
-                    .extend((0..d * d).map(|rc| cols[(rc % d) * d + rc / d]));
-                self.latent.velocity_into(y, &self.latent_target, out);
-                self.solve_push_forward(&mut ws.matrix, out)?;
-            }
-            JacobianMode::Autograd => {
-                let (y, mut k) = autograd::inverse_flow_with_jacobian(&self.flow, x)?;
-                self.latent.velocity_into(&y, &self.latent_target, out);
-                self.solve_push_forward(&mut k, out)?;
-            }
-        }
-        if out.iter().all(|v| v.is_finite()) {
-            Ok(())
+        if mode == JacobianMode::Autograd {
+            let (y, mut k) = autograd::inverse_flow_with_jacobian(&self.flow, x)?;
+            self.latent.velocity_into(&y, &self.latent_target, out);
+            self.solve_push_forward(&mut k, out)?;
+            check_finite(out)
         } else {
-            Err(DsError::NonFinite { what: "f(x)" })
+            // One point is the batch of one: the block-major state [z, w₁, …] of a single
+            // point is its own state layout.
+            self.push_forward_batch(x, 1, mode, out, ws)
         }
     }
 
@@ -346,21 +305,6 @@ impl DiffeoDs {
                 what: "the query point",
             });
         }
-        Ok(())
-    }
-
-    /// y = φ_1⁻¹(x) into the first d slots of `ws.state`, followed by `k` zeroed tangent slots.
-    fn inverse_into_state(
-        &self,
-        x: &[f64],
-        k: usize,
-        ws: &mut FlowWorkspace,
-    ) -> Result<(), DsError> {
-        let d = self.dim();
-        ws.state.clear();
-        ws.state.extend_from_slice(x);
-        self.flow.transport(ws, Direction::Backward)?;
-        ws.state.resize(d + k * d, 0.0);
         Ok(())
     }
 
@@ -383,15 +327,25 @@ impl DiffeoDs {
             .zip(out.par_chunks_mut(chunk))
             .map_init(
                 || self.workspace(),
-                |ws, (x, o)| {
-                    // A failing chunk is redone point by point to name the failing point.
-                    self.velocities_chunk(x, mode, o, ws)
-                        .or_else(|_| self.velocities_pointwise(x, mode, o, ws))
-                },
+                |ws, (x, o)| self.velocities_with(x, mode, o, ws),
             )
             .collect();
         results.into_iter().collect::<Result<(), DsError>>()?;
         Ok(out)
+    }
+
+    /// f at the points of `xs` (at most [`BATCH_CHUNK`] of them) into `out` with a reused
+    /// workspace: one batched solve, or, when it fails, point by point to name the failing
+    /// point.
+    pub(crate) fn velocities_with(
+        &self,
+        xs: &[f64],
+        mode: JacobianMode,
+        out: &mut [f64],
+        ws: &mut FlowWorkspace,
+    ) -> Result<(), DsError> {
+        self.velocities_chunk(xs, mode, out, ws)
+            .or_else(|_| self.velocities_pointwise(xs, mode, out, ws))
     }
 
     /// f at each point of `xs` in turn, stopping at the first failing one.
@@ -417,13 +371,26 @@ impl DiffeoDs {
         ws: &mut FlowWorkspace,
     ) -> Result<(), DsError> {
         let d = self.dim();
-        let b = xs.len() / d;
-        if mode == JacobianMode::Autograd || b == 1 {
+        if mode == JacobianMode::Autograd {
             return self.velocities_pointwise(xs, mode, out, ws);
         }
         for x in xs.chunks_exact(d) {
             self.flow.check_point(x, "query point")?;
         }
+        self.push_forward_batch(xs, xs.len() / d, mode, out, ws)
+    }
+
+    /// f = J_1 f0 for `b` checked points in the `Tangent`, `Variational` or
+    /// `BackwardJacobian` mode, one batched solve per pass on `ws.state`.
+    fn push_forward_batch(
+        &self,
+        xs: &[f64],
+        b: usize,
+        mode: JacobianMode,
+        out: &mut [f64],
+        ws: &mut FlowWorkspace,
+    ) -> Result<(), DsError> {
+        let d = self.dim();
         let n = b * d;
         ws.state.clear();
         ws.state.extend_from_slice(xs);
@@ -473,13 +440,9 @@ impl DiffeoDs {
                     self.solve_push_forward(&mut ws.matrix, o)?;
                 }
             }
-            JacobianMode::Autograd => unreachable!("handled point by point above"),
+            JacobianMode::Autograd => unreachable!("the callers handle it point by point"),
         }
-        if out.iter().all(|v| v.is_finite()) {
-            Ok(())
-        } else {
-            Err(DsError::NonFinite { what: "f(x)" })
-        }
+        check_finite(out)
     }
 
     /// The Lyapunov function V(x) = (y − y*)ᵀ K (y − y*), y = φ_1⁻¹(x), and its derivative
@@ -514,10 +477,11 @@ fn push_unit_blocks(state: &mut Vec<f64>, b: usize, d: usize) {
     }
 }
 
-/// Writes the d × d identity as d columns of length d.
-fn set_identity(cols: &mut [f64], d: usize) {
-    cols.fill(0.0);
-    for i in 0..d {
-        cols[i * d + i] = 1.0;
+/// f must come out finite.
+fn check_finite(f: &[f64]) -> Result<(), DsError> {
+    if f.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(DsError::NonFinite { what: "f(x)" })
     }
 }

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::ds::{DiffeoDs, JacobianMode};
+use crate::ds::{BATCH_CHUNK, DiffeoDs, JacobianMode};
 use ode_solvers::{FixedStepper, Method};
 
 use crate::DsError;
@@ -162,8 +162,9 @@ impl DiffeoDs {
     }
 
     /// Rollouts from many starts at once (n × d row-major `starts`), advanced in lockstep so
-    /// that every time step evaluates f for all running starts in one batched call
-    /// ([`DiffeoDs::velocities`]). Each start stops on its own once inside the stop radius.
+    /// that every time step evaluates f for all running starts in batched solves (one per
+    /// chunk of [`BATCH_CHUNK`] starts). Each start stops on its own once inside the stop
+    /// radius.
     /// The result equals [`DiffeoDs::rollout`] per start to rounding.
     ///
     /// # Errors
@@ -189,25 +190,36 @@ impl DiffeoDs {
             })
             .collect();
         let tableau = config.stepper.method().tableau();
+        // One workspace (and its cached N(x*, t)) and one stepper for the whole rollout; the
+        // stepper is rebuilt only when a start stops and the state shrinks.
+        let mut ws = self.workspace();
+        let mut stepper = FixedStepper::new(tableau.clone(), starts.len());
+        let (mut running, mut x) = (Vec::new(), Vec::new());
         for _ in 0..config.steps {
-            let running: Vec<usize> = (0..out.len()).filter(|&i| !out[i].reached_target).collect();
+            running.clear();
+            running.extend((0..out.len()).filter(|&i| !out[i].reached_target));
             if running.is_empty() {
                 break;
             }
-            let mut x: Vec<f64> = running
-                .iter()
-                .flat_map(|&i| out[i].last().to_vec())
-                .collect();
-            let mut stepper = FixedStepper::new(tableau.clone(), x.len());
+            x.clear();
+            for &i in &running {
+                x.extend_from_slice(out[i].last());
+            }
+            if stepper.dim() != x.len() {
+                stepper = FixedStepper::new(tableau.clone(), x.len());
+            }
             let mut failure = None;
             stepper.step(
                 |_t, xs, dx| {
                     if failure.is_some() {
                         return;
                     }
-                    match self.velocities(xs, config.mode) {
-                        Ok(f) => dx.copy_from_slice(&f),
-                        Err(e) => failure = Some(e),
+                    let chunk = BATCH_CHUNK * d;
+                    for (xc, oc) in xs.chunks(chunk).zip(dx.chunks_mut(chunk)) {
+                        if let Err(e) = self.velocities_with(xc, config.mode, oc, &mut ws) {
+                            failure = Some(e);
+                            return;
+                        }
                     }
                 },
                 0.0,
