@@ -144,7 +144,8 @@ impl Protocol {
 /// How the raw LASA demonstrations become model data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Preprocessing {
-    /// The project's normalisation (`lasa_data`): all 1000 samples and the file's velocities,
+    /// The project's preprocessing ([`crate::pipeline::load_project_data`]): the file's samples
+    /// and velocities without the start transients of the recordings that begin mid-motion,
     /// target at the origin, one scale for both axes (data in [−0.5, 0.5]²).
     Project,
     /// The SDS-EF release's pipeline ([`baselines::official_lasa_preprocessing`]): subsample by
@@ -153,6 +154,21 @@ pub enum Preprocessing {
 }
 
 impl Preprocessing {
+    /// What a saved result depends on: the name and, for the project's pipeline, the
+    /// start-transient rule.
+    pub fn key(self) -> String {
+        match self {
+            Preprocessing::Project => {
+                let rule = lasa_data::StartTransient::default();
+                format!(
+                    "project (start transients: window {}, ratio {})",
+                    rule.window, rule.ratio
+                )
+            }
+            Preprocessing::Official => self.name().to_owned(),
+        }
+    }
+
     /// Command-line name.
     pub fn name(self) -> &'static str {
         match self {
@@ -192,19 +208,20 @@ impl BenchShape {
     /// # Errors
     /// A missing or damaged data file; data the preprocessing rejects.
     pub fn load(shape: Shape, preprocessing: Preprocessing) -> Result<Self> {
-        let raw = lasa_data::load(shape).with_context(|| format!("loading shape {shape}"))?;
         match preprocessing {
             Preprocessing::Project => {
-                let normalized = raw
-                    .normalize()
-                    .with_context(|| format!("normalising shape {shape}"))?;
+                let normalized = crate::pipeline::load_project_data(shape)?;
                 Ok(Self {
                     shape,
                     data: normalized.data,
                     goal: [0.0, 0.0],
                 })
             }
-            Preprocessing::Official => official(&raw),
+            Preprocessing::Official => {
+                let raw =
+                    lasa_data::load(shape).with_context(|| format!("loading shape {shape}"))?;
+                official(&raw)
+            }
         }
     }
 }
@@ -285,6 +302,9 @@ pub struct MethodRun {
     /// stopped and the parameters of the lowest loss so far were kept, as the release does.
     #[serde(default)]
     pub nonfinite_at: Option<usize>,
+    /// ODE method only: collapsed attempts restarted from a new seed before the kept one.
+    #[serde(default)]
+    pub restarts: usize,
     /// The rollouts, one per scored demonstration (not serialised: see the rollout CSVs).
     #[serde(skip)]
     pub repros: Vec<Vec<[f64; 2]>>,
@@ -314,6 +334,7 @@ pub fn run_method(
             .training_pairs_flat())
     };
     let mut nonfinite_at = None;
+    let mut restarts = 0;
     let started = Instant::now();
     let fitted = || started.elapsed().as_secs_f64();
     let (repros, final_loss, fit_seconds) = match method {
@@ -329,6 +350,7 @@ pub fn run_method(
                 }
             })?;
             let fit_seconds = fitted();
+            restarts = report.restarts;
             let repros = eval
                 .demos
                 .iter()
@@ -398,6 +420,7 @@ pub fn run_method(
         fit_seconds,
         final_loss,
         nonfinite_at,
+        restarts,
         repros,
     })
 }

@@ -7,7 +7,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use diffeo_ds::{
     DiffeoDs, JacobianMode, LatentDynamics, Normalization, Progress, RolloutConfig, SavedModel,
-    TrainReport, TrainingData,
+    TerminationReason, TrainReport, TrainingData,
 };
 use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
@@ -28,10 +28,7 @@ impl ShapeSet {
     /// # Errors
     /// A missing or damaged data file.
     pub fn load(shape: Shape) -> Result<Self> {
-        let raw = lasa_data::load(shape).with_context(|| format!("loading shape {shape}"))?;
-        let normalized = raw
-            .normalize()
-            .with_context(|| format!("normalising shape {shape}"))?;
+        let normalized = load_project_data(shape)?;
         Ok(Self { shape, normalized })
     }
 
@@ -60,6 +57,22 @@ impl ShapeSet {
     pub fn training_sets(&self, settings: &TrainSettings) -> Result<TrainingSets> {
         training_sets(&self.normalized.data, settings)
     }
+}
+
+/// The project's preprocessing of a bundled shape, which every method gets: the recordings
+/// that start mid-motion lose their first samples ([`lasa_data::StartTransient`], the default
+/// rule), then the shape is normalised to [−0.5, 0.5]² ([`ShapeData::normalize`]).
+///
+/// # Errors
+/// A missing or damaged data file.
+pub fn load_project_data(shape: Shape) -> Result<Normalized> {
+    let raw = lasa_data::load(shape).with_context(|| format!("loading shape {shape}"))?;
+    let (trimmed, _) = raw
+        .trim_start_transients(&Default::default())
+        .with_context(|| format!("trimming the start transients of shape {shape}"))?;
+    trimmed
+        .normalize()
+        .with_context(|| format!("normalising shape {shape}"))
 }
 
 /// What training sees: the pairs it samples from, and the full-resolution demonstrations
@@ -150,17 +163,67 @@ pub fn train_ds(
 ) -> Result<(DiffeoDs, TrainReport)> {
     settings.validate()?;
     let d = target.len();
-    let flow = settings.build_flow(target)?;
-    let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(d), target.to_vec())?;
-    let report = diffeo_ds::train(
-        &mut ds,
-        &sets.data,
-        sets.monitor.as_ref(),
-        &settings.train_config(),
-        observer,
-    )
-    .context("training")?;
+    let demos = sets.monitor.as_ref().unwrap_or(&sets.data);
+    let spread = spread_about(demos, target);
+    let mut observer = observer;
+    let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
+    for restart in 0..=settings.restarts {
+        // A restart changes the initialisation and the minibatch draws, nothing else.
+        let attempt = TrainSettings {
+            seed: settings
+                .seed
+                .wrapping_add(RESTART_SEED_STRIDE * restart as u64),
+            ..settings.clone()
+        };
+        let flow = attempt.build_flow(target)?;
+        let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(d), target.to_vec())?;
+        let mut report = diffeo_ds::train(
+            &mut ds,
+            &sets.data,
+            sets.monitor.as_ref(),
+            &attempt.train_config(),
+            &mut observer,
+        )
+        .context("training")?;
+        report.restarts = restart;
+        let error = diffeo_ds::rollout_error(&ds, demos).unwrap_or(f64::INFINITY);
+        let interrupted = report.termination == TerminationReason::Interrupted;
+        if best.as_ref().is_none_or(|(_, _, e)| error < *e) {
+            best = Some((ds, report, error));
+        }
+        let collapsed = error > settings.collapse_fraction * spread;
+        if !collapsed || interrupted {
+            break;
+        }
+    }
+    let (ds, report, _) = best.expect("at least one attempt ran");
     Ok((ds, report))
+}
+
+/// Seeds of successive restarts differ by this much (far from the seeds a user steps through).
+const RESTART_SEED_STRIDE: u64 = 1_000_003;
+
+/// The mean over demonstrations of the mean squared distance of their samples from `target`:
+/// the rollout error of a model that never leaves the target.
+fn spread_about(data: &TrainingData, target: &[f64]) -> f64 {
+    let d = target.len();
+    let per_demo: Vec<f64> = data
+        .demos()
+        .iter()
+        .map(|span| {
+            let rows = data.demo_positions(span).chunks_exact(d);
+            let sq: f64 = rows
+                .map(|x| {
+                    x.iter()
+                        .zip(target)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                })
+                .sum();
+            sq / span.len as f64
+        })
+        .collect();
+    per_demo.iter().sum::<f64>() / per_demo.len().max(1) as f64
 }
 
 /// Rolls a 2-D model out from `start` with `steps` explicit Euler steps of `dt` (the evaluation

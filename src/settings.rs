@@ -8,7 +8,7 @@ use std::path::Path;
 use anyhow::{Context, Result, bail};
 use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
-use diffeo_ds::{Flow, Integration, LrSchedule, Minibatch, Monitor, TrainConfig};
+use diffeo_ds::{Flow, Integration, LrSchedule, Minibatch, Monitor, TrainConfig, TrajectoryLoss};
 use serde::{Deserialize, Serialize};
 
 /// Pairs per demonstration in the fixed subset the `loss` monitor evaluates.
@@ -72,6 +72,18 @@ pub struct TrainSettings {
     /// Pin the flow at the target, v(t, x) = N(x, t) − N(x*, t), so that φ_t(x*) = x* and
     /// y* = x*; otherwise the latent target is shifted to y* = φ_1⁻¹(x*).
     pub pinned: bool,
+    /// Weight of the trajectory term added to the velocity loss (0 = velocity loss only): the
+    /// squared error of the system's closed-form solution from each training demonstration's
+    /// start against the demonstration (`diffeo_ds::trajectory_loss`).
+    pub trajectory_weight: f64,
+    /// Times per demonstration and step at which the trajectory term compares (stratified).
+    pub trajectory_points_per_demo: usize,
+    /// Restarts from a new seed (at most) when training collapses: when the rollout error on
+    /// the training demonstrations exceeds `collapse_fraction` × their mean squared distance
+    /// from the target. The attempt with the lowest rollout error is kept.
+    pub restarts: usize,
+    /// The collapse threshold of `restarts`, as a fraction of the demonstrations' spread.
+    pub collapse_fraction: f64,
     /// Seed of the network initialisation and of the minibatch order.
     pub seed: u64,
 }
@@ -101,6 +113,10 @@ impl Default for TrainSettings {
             eval_every: 100,
             zero_init: false,
             pinned: true,
+            trajectory_weight: 0.0,
+            trajectory_points_per_demo: 30,
+            restarts: 0,
+            collapse_fraction: 0.1,
             seed: 0,
         }
     }
@@ -169,6 +185,15 @@ pub struct TrainFlags {
     /// Pin the flow at the target (true) or shift the latent target (false).
     #[arg(long)]
     pub pinned: Option<bool>,
+    /// Weight of the trajectory term (0 = velocity loss only).
+    #[arg(long)]
+    pub trajectory_weight: Option<f64>,
+    /// Times per demonstration and step of the trajectory term.
+    #[arg(long)]
+    pub trajectory_points: Option<usize>,
+    /// Restarts from a new seed when training collapses.
+    #[arg(long)]
+    pub restarts: Option<usize>,
 }
 
 /// Parses a duration in seconds: `90`, `90s`, `1.5m` or `2h`.
@@ -229,6 +254,9 @@ impl TrainFlags {
         set!(grad_clip => grad_clip);
         set!(eval_every => eval_every);
         set!(pinned => pinned);
+        set!(trajectory_weight => trajectory_weight);
+        set!(trajectory_points => trajectory_points_per_demo);
+        set!(restarts => restarts);
         s.validate()?;
         Ok(s)
     }
@@ -315,6 +343,21 @@ impl TrainSettings {
         }
         if self.eval_every == 0 {
             bail!("eval_every must be at least 1");
+        }
+        if !(self.trajectory_weight.is_finite() && self.trajectory_weight >= 0.0) {
+            bail!(
+                "trajectory_weight must be ≥ 0 (0 = off), got {}",
+                self.trajectory_weight
+            );
+        }
+        if !(self.collapse_fraction.is_finite() && self.collapse_fraction > 0.0) {
+            bail!(
+                "collapse_fraction must be positive, got {}",
+                self.collapse_fraction
+            );
+        }
+        if self.trajectory_points_per_demo == 0 {
+            bail!("trajectory_points_per_demo must be at least 1");
         }
         if !matches!(self.sampling.as_str(), "stratified" | "fixed") {
             bail!(
@@ -451,6 +494,10 @@ impl TrainSettings {
                 },
             },
             threads: self.threads,
+            trajectory: (self.trajectory_weight > 0.0).then_some(TrajectoryLoss {
+                weight: self.trajectory_weight,
+                points_per_demo: self.trajectory_points_per_demo,
+            }),
             ..TrainConfig::default()
         }
     }

@@ -83,6 +83,10 @@ pub struct SdsEfConfig {
     pub chunk_rows: usize,
     /// Seed of the random projections and of the speed net's initialisation.
     pub seed: u64,
+    /// Wall-clock budget in seconds: once it has run out, stop before the next step, keeping
+    /// the best parameters evaluated so far (`None`: the epoch count and patience decide). For comparisons at equal training time; not in the release.
+    #[serde(default)]
+    pub budget_seconds: Option<f64>,
 }
 
 impl Default for SdsEfConfig {
@@ -103,6 +107,7 @@ impl Default for SdsEfConfig {
             eps: 1e-12,
             chunk_rows: 512,
             seed: 0,
+            budget_seconds: None,
         }
     }
 }
@@ -131,6 +136,9 @@ impl SdsEfConfig {
         }
         if self.chunk_rows == 0 || self.patience == 0 {
             return bad("chunk_rows and patience must be at least 1");
+        }
+        if self.budget_seconds.is_some_and(|b| !pos(b)) {
+            return bad("budget_seconds must be positive");
         }
         Ok(())
     }
@@ -192,6 +200,8 @@ pub struct FitReport {
     pub stopped_early: bool,
     /// Whether training stopped because a loss or gradient was not finite.
     pub stopped_nonfinite: bool,
+    /// Whether training stopped because the wall-clock budget ran out.
+    pub stopped_budget: bool,
 }
 
 /// A trained (or freshly initialised) SDS-EF model.
@@ -744,7 +754,9 @@ impl SdsEf {
             best_epoch: 0,
             stopped_early: false,
             stopped_nonfinite: false,
+            stopped_budget: false,
         };
+        let started = std::time::Instant::now();
         let mut best = self.params.clone();
         let mut params = self.params.clone();
         for epoch in 0..=c.epochs {
@@ -774,6 +786,12 @@ impl SdsEf {
                 break;
             }
             if epoch == c.epochs {
+                break;
+            }
+            if c.budget_seconds
+                .is_some_and(|b| started.elapsed().as_secs_f64() >= b)
+            {
+                report.stopped_budget = true;
                 break;
             }
             grad.iter_mut()

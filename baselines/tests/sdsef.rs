@@ -295,3 +295,25 @@ fn bad_input_gives_typed_errors() {
         Err(BaselineError::InvalidArgument(_))
     ));
 }
+
+#[test]
+fn a_wall_clock_budget_stops_training_once_it_has_run_out() {
+    let data = FlatShape::load(Shape::Sshape, Some(20));
+    let cfg = SdsEfConfig {
+        epochs: 100_000,
+        budget_seconds: Some(1e-9),
+        ..small_config()
+    };
+    let (_, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg).unwrap();
+    assert!(report.stopped_budget && !report.stopped_early);
+    // The budget has run out by the time the initial loss is known: no step is taken.
+    assert_eq!(report.losses.len(), 1, "{:?}", report.losses);
+    let bad = SdsEfConfig {
+        budget_seconds: Some(0.0),
+        ..small_config()
+    };
+    assert!(matches!(
+        fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &bad),
+        Err(BaselineError::InvalidConfig(_))
+    ));
+}

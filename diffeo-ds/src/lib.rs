@@ -10,6 +10,7 @@ mod model_file;
 mod rollout;
 mod tape_flow;
 mod train;
+mod trajectory;
 
 pub use autograd::inverse_flow_with_jacobian;
 pub use ds::{BATCH_CHUNK, DiffeoDs, JacobianMode, LatentDynamics};
@@ -23,6 +24,7 @@ pub use train::{
     TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_error,
     train,
 };
+pub use trajectory::{TrajectoryLoss, trajectory_loss, trajectory_loss_and_gradient};
 
 /// Re-exported so users can build fields and pick solvers without naming the leaf crates.
 pub use neural_field;

@@ -25,6 +25,7 @@ use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
 use crate::integration::Direction;
 use crate::tape_flow::Segment;
+use crate::trajectory::{TrajectoryLoss, trajectory_loss_and_gradient};
 use crate::{DsError, Integration, RolloutConfig};
 
 /// Demonstration pairs (xₖ, ẋₖ), n × d row-major each, grouped into demonstrations (contiguous
@@ -196,7 +197,7 @@ impl TrainingData {
 
     /// Every demonstration's rows at a stride of ⌊len / per_demo⌋ (at least 1) from `offset(span,
     /// stride)`: `per_demo` evenly spread rows per demonstration (all of a shorter one).
-    fn stratified_rows(
+    pub(crate) fn stratified_rows(
         &self,
         per_demo: usize,
         mut offset: impl FnMut(usize) -> usize,
@@ -426,6 +427,31 @@ fn shard_loss_and_gradient(
     Ok((value, grad))
 }
 
+/// One step's objective: the velocity loss on (`xs`, `vs`), plus the weighted trajectory term
+/// at `trajectory_rows` when configured (computed beside the velocity shards on rayon's
+/// threads; the sum is in a fixed order, so the result does not depend on scheduling).
+fn objective(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    xs: &[f64],
+    vs: &[f64],
+    trajectory_rows: Option<&[usize]>,
+    config: &TrainConfig,
+) -> Result<(f64, Vec<f64>), DsError> {
+    let velocity = || loss_and_gradient_sharded(ds, xs, vs, config.threads);
+    let (Some(rows), Some(term)) = (trajectory_rows, config.trajectory) else {
+        return velocity();
+    };
+    let (vel, traj) = rayon::join(velocity, || {
+        trajectory_loss_and_gradient(ds, data, rows, TAPE_BUDGET_BYTES / 4)
+    });
+    let ((value, mut grad), (t_value, t_grad)) = (vel?, traj?);
+    grad.iter_mut()
+        .zip(&t_grad)
+        .for_each(|(g, t)| *g += term.weight * t);
+    Ok((value + term.weight * t_value, grad))
+}
+
 /// Learning-rate schedule relative to the run: the multiplier of the base rate follows the run's
 /// length, so changing the iteration count keeps the shape (computed by `neural_field`'s
 /// schedules).
@@ -535,6 +561,9 @@ pub struct TrainConfig {
     /// Threads (and batch shards) for the gradient; results are bit-for-bit reproducible for
     /// a given value.
     pub threads: usize,
+    /// A trajectory term added to the velocity loss (see [`crate::trajectory_loss`]); needs
+    /// demonstrations with a sampling interval and a diagonal latent gain.
+    pub trajectory: Option<TrajectoryLoss>,
 }
 
 impl Default for TrainConfig {
@@ -557,6 +586,7 @@ impl Default for TrainConfig {
             patience: None,
             max_retries: 8,
             threads: 2,
+            trajectory: None,
         }
     }
 }
@@ -605,6 +635,17 @@ impl TrainConfig {
             && !(c.is_finite() && c > 0.0)
         {
             return bad(format!("grad_clip must be positive, got {c}"));
+        }
+        if let Some(t) = self.trajectory {
+            if !(t.weight.is_finite() && t.weight > 0.0) {
+                return bad(format!(
+                    "trajectory weight must be positive, got {}",
+                    t.weight
+                ));
+            }
+            if t.points_per_demo == 0 {
+                return bad("trajectory points_per_demo must be at least 1".into());
+            }
         }
         if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
             return bad(format!(
@@ -714,6 +755,10 @@ pub struct TrainReport {
     pub termination: TerminationReason,
     /// (iteration, monitored loss) at every evaluation.
     pub history: Vec<(usize, f64)>,
+    /// How many collapsed attempts a caller restarted from a new seed before this run
+    /// ([`train`] itself sets 0).
+    #[serde(default)]
+    pub restarts: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -800,8 +845,11 @@ pub fn train(
             }
         };
         let (xs, vs) = data.gather(&rows);
+        let trajectory_rows = config
+            .trajectory
+            .map(|t| data.stratified_rows(t.points_per_demo, |stride| rng.random_range(0..stride)));
         let lr = config.learning_rate * config.schedule.factor(it, config.iterations) * backoff;
-        let step = loss_and_gradient_sharded(ds, &xs, &vs, config.threads).and_then(
+        let step = objective(ds, data, &xs, &vs, trajectory_rows.as_deref(), config).and_then(
             |(value, mut grad)| {
                 if let Some(c) = config.grad_clip {
                     clip_grad_norm(&mut grad, c);
@@ -915,6 +963,7 @@ pub fn train(
         stopped_early: termination != TerminationReason::Iterations,
         termination,
         history,
+        restarts: 0,
         seconds: start.elapsed().as_secs_f64(),
     })
 }

@@ -8,3 +8,4 @@ mod invertibility;
 mod jacobian;
 mod model_file;
 mod training;
+mod trajectory;

@@ -11,5 +11,5 @@ pub use data::{
     parse_mat,
 };
 pub use error::LasaError;
-pub use preprocess::{DemoSplit, Normalized, Split};
+pub use preprocess::{DemoSplit, Normalized, Split, StartTransient};
 pub use shape::{ParseShapeError, Shape};

@@ -4,6 +4,32 @@
 use crate::data::{Demo, ShapeData};
 use crate::error::LasaError;
 
+/// The rule that finds recordings which start mid-motion ([`ShapeData::trim_start_transients`]).
+///
+/// Most LASA demonstrations start at rest and speed up. A few (WShape's 3rd, 4th and 6th,
+/// GShape's 3rd and 6th, among others) start with the hand still moving from before the
+/// recording: the speed falls to almost zero within a few dozen samples before the real motion
+/// begins. Those first samples carry velocities up to about twice the demonstration's median
+/// speed that point away from the motion that follows, and a field fitted to them starts its
+/// rollout the wrong way. The defaults (`window` 50 samples, 5 % of a LASA recording; `ratio`
+/// 10) flag ten recordings of the thirty shapes and no recording that starts at rest.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StartTransient {
+    /// How many first samples are searched for the slowest one.
+    pub window: usize,
+    /// The first sample must be at least this many times faster than the slowest.
+    pub ratio: f64,
+}
+
+impl Default for StartTransient {
+    fn default() -> Self {
+        Self {
+            window: 50,
+            ratio: 10.0,
+        }
+    }
+}
+
 /// Data mapped into [−0.5, 0.5]² by one uniform scale, with the scale kept so results map
 /// back to millimetres.
 ///
@@ -252,6 +278,75 @@ impl ShapeData {
             dt: self.dt * mean_factor,
             demos,
         })
+    }
+
+    /// Drops the transient that some recordings begin with (see [`StartTransient`]): where a
+    /// demonstration's first sample moves at least `ratio` times faster than the slowest of its
+    /// first `window` samples, the samples before that slowest one are removed and the times
+    /// shifted so the demonstration starts at `t = 0`. Other demonstrations are unchanged.
+    ///
+    /// Returns the data and the number of samples removed from each demonstration.
+    ///
+    /// # Errors
+    /// [`LasaError::InvalidArgument`] if `window < 2`, `ratio` is not a finite number above 1,
+    /// or [`ShapeData::check_lengths`] fails.
+    ///
+    /// ```
+    /// use lasa_data::{Shape, StartTransient};
+    /// let raw = lasa_data::load(Shape::WShape)?;
+    /// let (trimmed, removed) = raw.trim_start_transients(&StartTransient::default())?;
+    /// assert_eq!(removed[2], 11); // WShape's third recording starts mid-motion
+    /// assert_eq!(removed[0], 0);
+    /// assert_eq!(trimmed.demos[2].pos[0], raw.demos[2].pos[11]);
+    /// # Ok::<(), lasa_data::LasaError>(())
+    /// ```
+    pub fn trim_start_transients(
+        &self,
+        rule: &StartTransient,
+    ) -> Result<(ShapeData, Vec<usize>), LasaError> {
+        self.check_lengths()?;
+        if rule.window < 2 || !(rule.ratio.is_finite() && rule.ratio > 1.0) {
+            return Err(LasaError::InvalidArgument(format!(
+                "start-transient rule needs a window of at least 2 samples and a finite ratio \
+                 above 1, got window {} and ratio {}",
+                rule.window, rule.ratio
+            )));
+        }
+        let speed = |v: &[f64; 2]| v[0].hypot(v[1]);
+        let mut removed = Vec::with_capacity(self.demos.len());
+        let demos =
+            self.demos
+                .iter()
+                .map(|d| {
+                    let head = &d.vel[..rule.window.min(d.len())];
+                    let (slowest, min_speed) = head.iter().map(speed).enumerate().fold(
+                        (0, f64::INFINITY),
+                        |best, (k, s)| {
+                            if s < best.1 { (k, s) } else { best }
+                        },
+                    );
+                    let cut = match head.first() {
+                        Some(first) if slowest > 0 && speed(first) >= rule.ratio * min_speed => {
+                            slowest
+                        }
+                        _ => 0,
+                    };
+                    removed.push(cut);
+                    let idx: Vec<usize> = (cut..d.len()).collect();
+                    let mut kept = pick(d, &idx, d.dt);
+                    let t0 = kept.t.first().copied().unwrap_or(0.0);
+                    kept.t.iter_mut().for_each(|t| *t -= t0);
+                    kept
+                })
+                .collect();
+        Ok((
+            ShapeData {
+                shape: self.shape,
+                dt: self.dt,
+                demos,
+            },
+            removed,
+        ))
     }
 
     /// The demonstrations at the given 0-based indices, in the given order.

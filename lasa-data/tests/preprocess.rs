@@ -4,7 +4,7 @@
 )]
 
 use approx::assert_relative_eq;
-use lasa_data::{DemoSplit, LasaError, Shape, ShapeData, load, load_all};
+use lasa_data::{Demo, DemoSplit, LasaError, Shape, ShapeData, StartTransient, load, load_all};
 
 fn sshape() -> ShapeData {
     load(Shape::Sshape).unwrap()
@@ -193,4 +193,103 @@ fn training_pairs_concatenate_demos_row_major() {
     }
     assert_eq!(data.demos[2].pos_flat(), xf[400..600]);
     assert_eq!(data.demos[2].vel_flat(), xdotf[400..600]);
+}
+
+/// A demonstration with the given speeds along x (positions integrate them at dt = 1).
+fn demo_with_speeds(speeds: &[f64]) -> Demo {
+    let mut x = 0.0;
+    let pos = speeds
+        .iter()
+        .map(|s| {
+            let p = [x, 0.0];
+            x += s;
+            p
+        })
+        .collect();
+    Demo {
+        pos,
+        vel: speeds.iter().map(|&s| [s, 0.0]).collect(),
+        acc: vec![[0.0, 0.0]; speeds.len()],
+        t: (0..speeds.len()).map(|k| k as f64).collect(),
+        dt: 1.0,
+    }
+}
+
+#[test]
+fn start_transients_are_cut_at_the_slowest_early_sample() {
+    // Starts at 5, slows to 0.2 at index 3, then the motion proper: cut 3 samples.
+    let moving = demo_with_speeds(&[5.0, 2.0, 0.5, 0.2, 1.0, 3.0, 3.0, 1.0]);
+    // Starts at rest: untouched. Starts moving but never slows 10×: untouched.
+    let at_rest = demo_with_speeds(&[0.0, 1.0, 2.0, 3.0, 2.0, 1.0, 0.5, 0.1]);
+    let mild = demo_with_speeds(&[2.0, 1.0, 0.5, 1.0, 2.0, 3.0, 2.0, 1.0]);
+    let data = ShapeData {
+        shape: Shape::Line,
+        dt: 1.0,
+        demos: vec![moving.clone(), at_rest.clone(), mild.clone()],
+    };
+    let rule = StartTransient {
+        window: 5,
+        ratio: 10.0,
+    };
+    let (trimmed, removed) = data.trim_start_transients(&rule).unwrap();
+    assert_eq!(removed, vec![3, 0, 0]);
+    let cut = &trimmed.demos[0];
+    assert_eq!(cut.pos, moving.pos[3..].to_vec());
+    assert_eq!(cut.vel, moving.vel[3..].to_vec());
+    assert_eq!(cut.t, vec![0.0, 1.0, 2.0, 3.0, 4.0]);
+    assert_eq!(trimmed.demos[1], at_rest);
+    assert_eq!(trimmed.demos[2], mild);
+    // The window bounds the search: with 3 samples the slowest is index 2 (0.5), only 10×.
+    let short = StartTransient { window: 3, ..rule };
+    assert_eq!(data.trim_start_transients(&short).unwrap().1, vec![2, 0, 0]);
+
+    for bad in [
+        StartTransient { window: 1, ..rule },
+        StartTransient { ratio: 1.0, ..rule },
+        StartTransient {
+            ratio: f64::NAN,
+            ..rule
+        },
+    ] {
+        assert!(matches!(
+            data.trim_start_transients(&bad),
+            Err(LasaError::InvalidArgument(_))
+        ));
+    }
+}
+
+#[test]
+fn the_default_rule_flags_the_recordings_that_start_mid_motion() {
+    let mut flagged = Vec::new();
+    for data in load_all().unwrap() {
+        let (trimmed, removed) = data
+            .trim_start_transients(&StartTransient::default())
+            .unwrap();
+        for (i, (&r, d)) in removed.iter().zip(&data.demos).enumerate() {
+            assert_eq!(trimmed.demos[i].len() + r, d.len());
+            // A recording that starts at rest is never cut.
+            if d.vel[0][0].hypot(d.vel[0][1]) == 0.0 {
+                assert_eq!(r, 0);
+            }
+            if r > 0 {
+                flagged.push(format!("{} {i}", data.shape));
+            }
+        }
+    }
+    flagged.sort();
+    assert_eq!(
+        flagged,
+        [
+            "GShape 2",
+            "GShape 5",
+            "Khamesh 1",
+            "Line 0",
+            "Multi_Models_3 2",
+            "RShape 4",
+            "WShape 2",
+            "WShape 3",
+            "WShape 5",
+            "Worm 2"
+        ]
+    );
 }

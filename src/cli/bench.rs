@@ -55,6 +55,9 @@ pub struct BenchArgs {
     /// SDS-EF: stop after this many steps without improvement.
     #[arg(long, default_value_t = 250)]
     sdsef_patience: usize,
+    /// SDS-EF: wall-clock training budget, e.g. `90s` (the equal-time variant); none by default.
+    #[arg(long, value_parser = odemorph::settings::parse_seconds)]
+    sdsef_budget: Option<f64>,
     /// DMP: forcing-term scaling of re-targeted rollouts (generalisation): `per-axis`
     /// (Ijspeert et al.) or `unscaled`.
     #[arg(long, default_value = "per-axis")]
@@ -134,6 +137,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             epochs: args.sdsef_epochs,
             lr: args.sdsef_lr,
             patience: args.sdsef_patience,
+            budget_seconds: args.sdsef_budget.filter(|b| *b > 0.0),
             ..SdsEfConfig::default()
         },
         dmp: DmpConfig {
@@ -371,7 +375,7 @@ fn method_key(method: MethodKind, settings: &CompareSettings, pre: Preprocessing
         ),
         MethodKind::Dmp => format!("{:?}", settings.dmp),
     };
-    format!("preprocessing = {}; {own}", pre.name())
+    format!("preprocessing = {}; {own}", pre.key())
 }
 
 /// A saved trial with this key, if there is one (unreadable or stale files are recomputed).

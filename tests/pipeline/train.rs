@@ -217,3 +217,63 @@ fn ctrl_c_stops_training_and_saves_the_best_model() {
     diffeo_ds::SavedModel::load(&dir.join("model.json")).unwrap();
     let _ = std::fs::remove_dir_all(dir);
 }
+
+#[test]
+fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error() {
+    use odemorph::pipeline::{ShapeSet, train_ds};
+    use odemorph::settings::TrainSettings;
+    let set = ShapeSet::load(lasa_data::Shape::Line).unwrap();
+    let quick = TrainSettings {
+        layers: 1,
+        width: 8,
+        steps: 2,
+        iterations: 4,
+        eval_every: 2,
+        points_per_demo: 10,
+        threads: 1,
+        seed: 5,
+        ..TrainSettings::default()
+    };
+    let sets = set.training_sets(&quick).unwrap();
+    let error = |s: &TrainSettings| {
+        let (ds, report) = train_ds(&sets, &[0.0, 0.0], s, |_| {
+            std::ops::ControlFlow::Continue(())
+        })
+        .unwrap();
+        (
+            diffeo_ds::rollout_error(&ds, &sets.data).unwrap(),
+            report.restarts,
+        )
+    };
+    // A threshold nothing meets: every attempt counts as collapsed, so all three run.
+    let always = TrainSettings {
+        restarts: 2,
+        collapse_fraction: 1e-12,
+        ..quick.clone()
+    };
+    let attempts: Vec<f64> = (0..3)
+        .map(|r| {
+            error(&TrainSettings {
+                seed: quick.seed + 1_000_003 * r,
+                ..quick.clone()
+            })
+            .0
+        })
+        .collect();
+    let (kept, restarts) = error(&always);
+    let best = attempts.iter().copied().fold(f64::INFINITY, f64::min);
+    assert_eq!(kept.to_bits(), best.to_bits(), "{attempts:?}");
+    let best_at = attempts
+        .iter()
+        .position(|e| e.to_bits() == best.to_bits())
+        .unwrap();
+    assert_eq!(restarts, best_at);
+    // A threshold every run meets: no restart, the first attempt is kept.
+    let never = TrainSettings {
+        restarts: 2,
+        collapse_fraction: 1e12,
+        ..quick.clone()
+    };
+    let (first, none) = error(&never);
+    assert_eq!((first.to_bits(), none), (attempts[0].to_bits(), 0));
+}

@@ -1,0 +1,211 @@
+//! A trajectory term for training: the learned system's own solution from each demonstration's
+//! start, compared with the demonstration at sampled times.
+//!
+//! The velocity loss (paper eq. 4) never sees a rollout, while the LASA score is an
+//! index-aligned rollout error. Here the rollout is available in closed form: with ẏ =
+//! −K (y − y*) and K diagonal, the latent solution from y₀ = φ_1⁻¹(x₀) is
+//! y(τ) = y* + exp(−K τ)(y₀ − y*), and the task-space solution of ẋ = f(x) is
+//! x(τ) = φ_1(y(τ)), exactly for the exact flow and to solver accuracy for the numerical one.
+//! So the term is
+//!
+//! L_traj = (1/P) Σ_{(n, k)} ‖φ_1(y* + exp(−K k Δtₙ)(φ_1⁻¹(xₙ,₀) − y*)) − xₙ,ₖ‖²
+//!
+//! over P sampled (demonstration n, sample k) pairs: one backward solve of the starts (and x*)
+//! and one forward solve of the P latent points, both on the tape, so its gradient is exact
+//! for the discrete model like the velocity loss's. The architecture, and with it the
+//! stability guarantee, is unchanged: this only changes what the parameters are fitted to.
+
+use neural_field::Matrix;
+use serde::{Deserialize, Serialize};
+
+use crate::ds::DiffeoDs;
+use crate::integration::Direction;
+use crate::tape_flow::Segment;
+use crate::train::TrainingData;
+use crate::{DsError, Integration};
+
+/// The trajectory term of [`crate::TrainConfig`]: `weight` × L_traj is added to the velocity
+/// loss, with `points_per_demo` times drawn per demonstration and step (stratified, like the
+/// velocity pairs).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectoryLoss {
+    /// Weight of L_traj relative to the velocity loss.
+    pub weight: f64,
+    /// Sampled times per demonstration and step.
+    pub points_per_demo: usize,
+}
+
+/// For each row of `data`, its demonstration's first row and the time since that row.
+fn row_times(data: &TrainingData, rows: &[usize]) -> Result<Vec<(usize, usize, f64)>, DsError> {
+    rows.iter()
+        .map(|&r| {
+            let (n, span) = data
+                .demos()
+                .iter()
+                .enumerate()
+                .find(|(_, s)| (s.start..s.start + s.len).contains(&r))
+                .ok_or_else(|| {
+                    DsError::InvalidConfig(format!("row {r} lies outside the training data"))
+                })?;
+            let dt = span.dt.ok_or_else(|| {
+                DsError::InvalidConfig(
+                    "the trajectory loss needs demonstrations with a sampling interval".into(),
+                )
+            })?;
+            Ok((n, r, (r - span.start) as f64 * dt))
+        })
+        .collect()
+}
+
+/// The diagonal of K, or an error if K is not diagonal.
+fn diagonal_gain(ds: &DiffeoDs) -> Result<Vec<f64>, DsError> {
+    let d = ds.dim();
+    let k = ds.latent().gain();
+    let off_diagonal = (0..d * d).any(|ij| ij / d != ij % d && k[ij] != 0.0);
+    if off_diagonal {
+        return Err(DsError::InvalidConfig(
+            "the trajectory loss needs a diagonal latent gain K".into(),
+        ));
+    }
+    Ok((0..d).map(|i| k[i * d + i]).collect())
+}
+
+/// L_traj on the f64 path (with `ds`'s refreshed y*) at the given rows of `data`.
+///
+/// # Errors
+/// Rows outside the data, demonstrations without a sampling interval, a non-diagonal K, a
+/// failed solve.
+pub fn trajectory_loss(ds: &DiffeoDs, data: &TrainingData, rows: &[usize]) -> Result<f64, DsError> {
+    let d = ds.dim();
+    let gain = diagonal_gain(ds)?;
+    let samples = row_times(data, rows)?;
+    let starts: Vec<f64> = data
+        .demos()
+        .iter()
+        .flat_map(|s| data.demo_positions(s)[..d].to_vec())
+        .collect();
+    let y0 = ds.flow().inverse_flow(&starts)?;
+    let y_star = ds.latent_target();
+    let (gain, y0) = (&gain, &y0);
+    let latent: Vec<f64> = samples
+        .iter()
+        .flat_map(|&(n, _, tau)| {
+            (0..d).map(move |i| y_star[i] + (-gain[i] * tau).exp() * (y0[n * d + i] - y_star[i]))
+        })
+        .collect();
+    let predicted = ds.flow().flow(&latent)?;
+    let sq: f64 = samples
+        .iter()
+        .zip(predicted.chunks_exact(d))
+        .map(|(&(_, r, _), p)| {
+            let x = &data.positions()[r * d..(r + 1) * d];
+            p.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
+        })
+        .sum();
+    Ok(sq / samples.len() as f64)
+}
+
+/// L_traj at the given rows of `data` and its exact gradient with respect to the network's
+/// flat parameters (y* recomputed on the tape, as in [`crate::loss_and_gradient`]).
+///
+/// # Errors
+/// As [`trajectory_loss`]; adaptive integration; no rows; a non-finite loss or gradient.
+pub fn trajectory_loss_and_gradient(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    rows: &[usize],
+    tape_budget: usize,
+) -> Result<(f64, Vec<f64>), DsError> {
+    let d = ds.dim();
+    let gain = diagonal_gain(ds)?;
+    let samples = row_times(data, rows)?;
+    if samples.is_empty() {
+        return Err(DsError::InvalidConfig(
+            "the trajectory loss needs at least one sampled time".into(),
+        ));
+    }
+    let Integration::Fixed { method, steps } = ds.flow().integration() else {
+        return Err(DsError::InvalidConfig(
+            "training needs fixed-step integration".into(),
+        ));
+    };
+    let tableau = method.tableau();
+    let net = ds.flow().field();
+    let segment = |dir| Segment {
+        net,
+        pin: ds.flow().pin(),
+        tableau: &tableau,
+        steps,
+        dir,
+    };
+    let n_demos = data.demos().len();
+    let p = samples.len();
+
+    // 1. Backward solve of the starts with x* as an extra last row: [Y₀; y*] = φ_1⁻¹([X₀; x*]).
+    let mut stacked: Vec<f64> = data
+        .demos()
+        .iter()
+        .flat_map(|s| data.demo_positions(s)[..d].to_vec())
+        .collect();
+    stacked.extend_from_slice(ds.target());
+    let back = segment(Direction::Backward);
+    let back_points = back.run(vec![Matrix::from_vec(n_demos + 1, d, stacked)], tape_budget);
+    let latent_starts = &back_points.last()[0];
+    let y_star = latent_starts.row(n_demos).to_vec();
+
+    // 2. The latent solution at each sampled time: y = y* + e^{−K τ} (y₀ − y*).
+    let decay: Vec<f64> = samples
+        .iter()
+        .flat_map(|&(_, _, tau)| gain.iter().map(move |g| (-g * tau).exp()))
+        .collect();
+    let mut latent = Matrix::zeros(p, d);
+    for (j, &(n, _, _)) in samples.iter().enumerate() {
+        for i in 0..d {
+            let e = decay[j * d + i];
+            latent.set(j, i, y_star[i] + e * (latent_starts.get(n, i) - y_star[i]));
+        }
+    }
+
+    // 3. Forward solve: the predicted positions φ_1(y).
+    let fwd = segment(Direction::Forward);
+    let fwd_points = fwd.run(vec![latent], tape_budget);
+    let predicted = &fwd_points.last()[0];
+
+    // The loss and its adjoint 2 (x̂ − x) / P.
+    let mut value = 0.0;
+    let mut adj = Matrix::zeros(p, d);
+    for (j, &(_, r, _)) in samples.iter().enumerate() {
+        for i in 0..d {
+            let e = predicted.get(j, i) - data.positions()[r * d + i];
+            value += e * e;
+            adj.set(j, i, 2.0 * e / p as f64);
+        }
+    }
+    value /= p as f64;
+    if !value.is_finite() {
+        return Err(DsError::NonFinite {
+            what: "trajectory loss",
+        });
+    }
+
+    let mut grad = vec![0.0; net.num_params()];
+    // 4. Back through the forward solve, then through y = y* + e (y₀ − y*).
+    let adj_latent = fwd.backprop(&fwd_points, vec![adj], &mut grad);
+    let mut adj_starts = Matrix::zeros(n_demos + 1, d);
+    for (j, &(n, _, _)) in samples.iter().enumerate() {
+        for i in 0..d {
+            let (a, e) = (adj_latent[0].get(j, i), decay[j * d + i]);
+            adj_starts.set(n, i, adj_starts.get(n, i) + e * a);
+            adj_starts.set(n_demos, i, adj_starts.get(n_demos, i) + (1.0 - e) * a);
+        }
+    }
+    // 5. Back through the backward solve (starts and target together).
+    back.backprop(&back_points, vec![adj_starts], &mut grad);
+    if !grad.iter().all(|g| g.is_finite()) {
+        return Err(DsError::NonFinite {
+            what: "trajectory gradient",
+        });
+    }
+    Ok((value, grad))
+}
