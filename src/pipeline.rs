@@ -95,14 +95,23 @@ pub fn demos_data(data: &ShapeData) -> Result<TrainingData> {
 /// # Errors
 /// Too many points for the demonstrations; bad data.
 pub fn training_sets(train: &ShapeData, settings: &TrainSettings) -> Result<TrainingSets> {
-    let full = demos_data(train)?;
+    training_sets_of(demos_data(train)?, settings)
+}
+
+/// [`training_sets`] for demonstrations of any dimension: `full` itself for `stratified`
+/// sampling, else `points_per_demo` evenly spaced pairs per demonstration with `full` for the
+/// rollout monitor.
+///
+/// # Errors
+/// Too many points for the demonstrations.
+pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<TrainingSets> {
     if settings.sampling == "stratified" {
         return Ok(TrainingSets {
             data: full,
             monitor: None,
         });
     }
-    let sub = demos_data(&train.subsample_to(settings.points_per_demo)?)?;
+    let sub = full.subsample_to(settings.points_per_demo)?;
     Ok(TrainingSets {
         data: sub,
         monitor: (settings.monitor == "rollout").then_some(full),
@@ -150,6 +159,12 @@ pub fn train_ds(
 ) -> Result<(DiffeoDs, TrainReport)> {
     settings.validate()?;
     let d = target.len();
+    if sets.data.dim() != d {
+        bail!(
+            "the target has dimension {d} but the demonstrations have dimension {}",
+            sets.data.dim()
+        );
+    }
     let flow = settings.build_flow(target)?;
     let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(d), target.to_vec())?;
     let report = diffeo_ds::train(

@@ -267,6 +267,23 @@ impl TrainSettings {
         Ok(s)
     }
 
+    /// The defaults with the given keys replaced, as from a `config.toml` holding only them
+    /// (the Python package's `**settings`).
+    ///
+    /// # Errors
+    /// Unknown keys (the message lists the valid ones), wrongly typed or invalid values.
+    pub fn with_overrides(overrides: serde_json::Map<String, serde_json::Value>) -> Result<Self> {
+        let mut all = match serde_json::to_value(Self::default())? {
+            serde_json::Value::Object(map) => map,
+            _ => bail!("settings serialise as a table"),
+        };
+        all.extend(overrides);
+        let s: Self = serde_json::from_value(serde_json::Value::Object(all))
+            .map_err(|e| anyhow::anyhow!("settings: {e}"))?;
+        s.validate()?;
+        Ok(s)
+    }
+
     /// The settings as TOML (what `config.toml` holds).
     ///
     /// # Panics

@@ -1,7 +1,7 @@
 //! Measures the figures quoted in the README: DMP fit time and reproduction MSE on all 30 LASA
 //! shapes, and SDS-EF time per epoch at the release's architecture.
 //!
-//! `cargo run -p baselines --example measure -- [sdsef-epochs]` (the dev profile is opt-level 3).
+//! `cargo run -p odemorph-baselines --example measure -- [sdsef-epochs]` (the dev profile is opt-level 3).
 
 use std::time::Instant;
 

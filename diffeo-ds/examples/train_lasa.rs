@@ -1,6 +1,6 @@
 //! Train the diffeomorphic DS on one LASA shape and report the loss and reproduction MSE.
 //!
-//! `cargo run --release -p diffeo-ds --example train_lasa -- [SHAPE] [ITERS] [LAYERS] [WIDTH] [LR] [POINTS_PER_DEMO] [STEPS]`
+//! `cargo run --release -p odemorph-diffeo-ds --example train_lasa -- [SHAPE] [ITERS] [LAYERS] [WIDTH] [LR] [POINTS_PER_DEMO] [STEPS]`
 //! (`THREADS=n` sets the gradient threads, `TRACE=1` prints the rollouts against the demos).
 
 use std::ops::ControlFlow;

@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+mod arrays;
 mod autograd;
 mod ds;
 mod error;
@@ -11,6 +12,7 @@ mod rollout;
 mod tape_flow;
 mod train;
 
+pub use arrays::DemoArrays;
 pub use autograd::inverse_flow_with_jacobian;
 pub use ds::{BATCH_CHUNK, DiffeoDs, JacobianMode, LatentDynamics};
 pub use error::DsError;
@@ -24,6 +26,8 @@ pub use train::{
     train,
 };
 
+/// Re-exported for the array APIs.
+pub use ndarray;
 /// Re-exported so users can build fields and pick solvers without naming the leaf crates.
 pub use neural_field;
 /// Re-exported so users can pick solvers without naming the leaf crate.

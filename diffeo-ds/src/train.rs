@@ -74,6 +74,16 @@ impl TrainingData {
     /// # Errors
     /// As [`TrainingData::new`]; a demonstration with no rows or a non-positive `dt`.
     pub fn from_demos(dim: usize, demos: &[(&[f64], &[f64], f64)]) -> Result<Self, DsError> {
+        let rows: Vec<(&[f64], &[f64], Option<f64>)> =
+            demos.iter().map(|&(p, v, dt)| (p, v, Some(dt))).collect();
+        Self::from_rows(dim, &rows)
+    }
+
+    /// [`TrainingData::from_demos`] with an optional sampling interval per demonstration.
+    pub(crate) fn from_rows(
+        dim: usize,
+        demos: &[(&[f64], &[f64], Option<f64>)],
+    ) -> Result<Self, DsError> {
         let (mut positions, mut velocities, mut spans) = (Vec::new(), Vec::new(), Vec::new());
         for (i, (p, v, dt)) in demos.iter().enumerate() {
             if dim == 0 || p.is_empty() || !p.len().is_multiple_of(dim) {
@@ -81,7 +91,16 @@ impl TrainingData {
                     "demonstration {i} holds no whole rows of dimension {dim}"
                 )));
             }
-            if !(dt.is_finite() && *dt > 0.0) {
+            if v.len() != p.len() {
+                return Err(DsError::DimensionMismatch {
+                    what: "velocities of a demonstration (as many as positions)",
+                    expected: p.len(),
+                    got: v.len(),
+                });
+            }
+            if let Some(dt) = dt
+                && !(dt.is_finite() && *dt > 0.0)
+            {
                 return Err(DsError::InvalidConfig(format!(
                     "demonstration {i}: dt must be positive, got {dt}"
                 )));
@@ -89,7 +108,7 @@ impl TrainingData {
             spans.push(DemoSpan {
                 start: positions.len() / dim,
                 len: p.len() / dim,
-                dt: Some(*dt),
+                dt: *dt,
             });
             positions.extend_from_slice(p);
             velocities.extend_from_slice(v);
@@ -167,6 +186,54 @@ impl TrainingData {
     /// Rows `span.start..span.start + span.len` of the positions.
     pub fn demo_positions(&self, span: &DemoSpan) -> &[f64] {
         &self.positions[span.start * self.dim..(span.start + span.len) * self.dim]
+    }
+
+    /// The mean of the demonstrations' last positions (the usual target x*).
+    pub fn mean_endpoint(&self) -> Vec<f64> {
+        let d = self.dim;
+        let mut sum = vec![0.0; d];
+        for span in &self.demos {
+            let last = &self.demo_positions(span)[(span.len - 1) * d..];
+            sum.iter_mut().zip(last).for_each(|(s, x)| *s += x);
+        }
+        let n = self.demos.len() as f64;
+        sum.iter_mut().for_each(|s| *s /= n);
+        sum
+    }
+
+    /// `n` evenly spread pairs of each demonstration, always including the first and the
+    /// last: row round(i (T − 1) / (n − 1)) for i = 0..n, the rule of LASA's
+    /// `ShapeData::subsample_to`. A demonstration's dt is multiplied by (T − 1)/(n − 1).
+    ///
+    /// # Errors
+    /// [`DsError::InvalidConfig`] if `n < 2` or a demonstration has fewer than `n` pairs.
+    pub fn subsample_to(&self, n: usize) -> Result<Self, DsError> {
+        if n < 2 {
+            return Err(DsError::InvalidConfig(format!(
+                "need at least 2 points per demonstration, asked for {n}"
+            )));
+        }
+        let mut picked = Vec::with_capacity(self.demos.len());
+        for (i, span) in self.demos.iter().enumerate() {
+            if span.len < n {
+                return Err(DsError::InvalidConfig(format!(
+                    "demonstration {i} has {} samples, fewer than the {n} requested",
+                    span.len
+                )));
+            }
+            let last = span.len - 1;
+            let rows: Vec<usize> = (0..n)
+                .map(|k| span.start + (k * last + (n - 1) / 2) / (n - 1))
+                .collect();
+            let (p, v) = self.gather(&rows);
+            let dt = span.dt.map(|dt| dt * last as f64 / (n - 1) as f64);
+            picked.push((p, v, dt));
+        }
+        let refs: Vec<(&[f64], &[f64], Option<f64>)> = picked
+            .iter()
+            .map(|(p, v, dt)| (p.as_slice(), v.as_slice(), *dt))
+            .collect();
+        Self::from_rows(self.dim, &refs)
     }
 
     /// The rows `rows` as new data (one group, no sampling interval).

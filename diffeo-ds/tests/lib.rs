@@ -1,5 +1,6 @@
 //! Integration tests of `diffeo-ds`: one binary, one module per property.
 
+mod arrays;
 mod batch;
 mod common;
 mod equilibrium;

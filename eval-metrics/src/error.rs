@@ -48,6 +48,9 @@ pub enum MetricError {
         /// Index of the point.
         index: usize,
     },
+    /// An array view whose rows are not contiguous and row-major (copy it to standard layout).
+    #[error("the trajectory array is not in row-major (C) layout")]
+    NotRowMajor,
     /// The swept error area is defined for planar (2-D) trajectories only.
     #[error("the swept error area needs 2-D points, got dimension {0}")]
     NotPlanar(usize),

@@ -40,6 +40,25 @@ impl<'a> TrajectoryRef<'a> {
         Ok(Self { data, dim })
     }
 
+    /// Views an N × d ndarray view in standard (row-major) layout, without copying.
+    ///
+    /// ```
+    /// let a = ndarray::array![[0.0, 0.0], [1.0, 2.0]];
+    /// let t = eval_metrics::TrajectoryRef::from_view(a.view()).unwrap();
+    /// assert_eq!(t.point(1), &[1.0, 2.0]);
+    /// assert!(eval_metrics::TrajectoryRef::from_view(a.t()).is_err()); // column-major
+    /// ```
+    ///
+    /// # Errors
+    /// [`MetricError::NotRowMajor`] for any other layout (`as_standard_layout` copies into
+    /// one); [`MetricError::BadShape`] for zero columns.
+    #[cfg(feature = "ndarray")]
+    pub fn from_view(view: ndarray::ArrayView2<'a, f64>) -> Result<Self, MetricError> {
+        let dim = view.ncols();
+        let data = view.to_slice().ok_or(MetricError::NotRowMajor)?;
+        Self::new(data, dim)
+    }
+
     /// Number of points `T`.
     pub fn len(&self) -> usize {
         self.data.len().checked_div(self.dim).unwrap_or(0)

@@ -1,7 +1,7 @@
 //! Position-IK statistics over 1 000 random reachable targets (FK of uniform random
 //! configurations within the limits), solved from the default initial guess.
 //!
-//! `cargo run --release -p franka-kin --example ik_stats [SEED]` (default seed 2026).
+//! `cargo run --release -p odemorph-franka-kin --example ik_stats [SEED]` (default seed 2026).
 
 use std::time::Instant;
 

@@ -54,6 +54,18 @@ impl Demo {
     pub fn vel_flat(&self) -> Vec<f64> {
         self.vel.as_flattened().to_vec()
     }
+
+    /// Positions as a `T × 2` array (feature `ndarray`).
+    #[cfg(feature = "ndarray")]
+    pub fn pos_array(&self) -> ndarray::Array2<f64> {
+        ndarray::Array2::from(self.pos.clone())
+    }
+
+    /// Velocities as a `T × 2` array (feature `ndarray`).
+    #[cfg(feature = "ndarray")]
+    pub fn vel_array(&self) -> ndarray::Array2<f64> {
+        ndarray::Array2::from(self.vel.clone())
+    }
 }
 
 /// All demonstrations of one shape.

@@ -1,7 +1,7 @@
 //! Time per solve for every method on Arenstorf and on a 2-D neural-like right-hand side, and
 //! Dormand–Prince 5(4) side by side with the crates.io `ode_solvers` crate at equal tolerance.
 //!
-//! `cargo bench -p ode-solvers --bench solvers -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p odemorph-ode-solvers --bench solvers -- --warm-up-time 1 --measurement-time 3`
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ode_solvers::problems::{self, Problem};

@@ -10,7 +10,7 @@
 //! [`ErrorNorm::scaled_error_norm`] (Hairer's mixed RMS norm).
 //!
 //! Implemented here for `f64`, `Vec<f64>`, `[f64; N]`, nalgebra's owned matrices (feature
-//! `nalgebra`), faer's `Mat<f64>` (feature `faer`), and any `T: Clone + Add + Mul<f64>` through
+//! `nalgebra`), faer's `Mat<f64>` (feature `faer`), ndarray's `Array<f64, D>` (feature `ndarray`), and any `T: Clone + Add + Mul<f64>` through
 //! the [`VectorSpace`] wrapper (ndarray arrays, user types). There is deliberately no blanket
 //! impl, so a downstream crate can implement [`State`] for its own newtype (e.g. a tape variable).
 
@@ -259,6 +259,36 @@ mod faer_impl {
                 (0..m.ncols()).flat_map(move |j| m.col_as_slice(j).iter())
             }
             rms_scaled_norm(entries(err), entries(y0), entries(y1), rtol, atol)
+        }
+    }
+}
+
+#[cfg(feature = "ndarray")]
+mod ndarray_impl {
+    use super::{ErrorNorm, State, rms_scaled_norm};
+    use ndarray::{Array, Dimension, Zip};
+
+    /// ndarray's owned arrays of any dimension (`Array1<f64>`, `Array2<f64>`, …).
+    impl<D: Dimension> State for Array<f64, D> {
+        /// # Panics
+        /// If a term's shape differs from `self`'s.
+        #[track_caller]
+        fn add_scaled(&self, terms: &[(f64, &Self)]) -> Self {
+            let mut out = self.clone();
+            for (c, x) in terms {
+                assert_eq!(x.shape(), out.shape(), "state shape mismatch");
+                Zip::from(&mut out).and(*x).for_each(|o, xi| *o += c * xi);
+            }
+            out
+        }
+        fn is_finite(&self) -> bool {
+            self.iter().all(|v| v.is_finite())
+        }
+    }
+
+    impl<D: Dimension> ErrorNorm for Array<f64, D> {
+        fn scaled_error_norm(err: &Self, y0: &Self, y1: &Self, rtol: f64, atol: f64) -> f64 {
+            rms_scaled_norm(err.iter(), y0.iter(), y1.iter(), rtol, atol)
         }
     }
 }

@@ -145,6 +145,20 @@ fn all_state_types_agree_bit_for_bit() {
         "faer Mat"
     );
 
+    let a1 = ndarray::Array1::from_vec(y0.to_vec());
+    let (f, a, s) = both(
+        &tf,
+        &ta,
+        a1,
+        |y: &ndarray::Array1<f64>| ndarray::Array1::from_vec(kepler_vec(&y.to_vec())),
+        |y| y.to_vec(),
+    );
+    assert_eq!(
+        (bits(&f), bits(&a), s.stats),
+        (bits(&fv), bits(&av), stats),
+        "ndarray Array1"
+    );
+
     let ws = VectorSpace(SVector::<f64, 4>::from_column_slice(&y0));
     let (f, a, s) = both(
         &tf,

@@ -1,0 +1,452 @@
+//! `odemorph.DiffeoDS`: training, batch queries and the model file.
+
+use std::ops::ControlFlow;
+use std::path::PathBuf;
+
+use diffeo_ds::{
+    JacobianMode, Normalization, Progress, RolloutConfig, SavedModel, TimeStepper, TrainReport,
+    TrainingData,
+};
+use numpy::IntoPyArray;
+use odemorph::pipeline;
+use odemorph::progress::Bar;
+use odemorph::settings::TrainSettings;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};
+
+use crate::arrays::{Points, float_array, matrix, view2};
+use crate::errors;
+
+/// A learned, globally asymptotically stable dynamical system ẋ = f(x) with equilibrium x*:
+/// f(x) = J_1(y) f0(y), y = φ_1⁻¹(x), for an ODE-driven diffeomorphism φ_1 and the latent
+/// system f0(y) = −K (y − y*).
+///
+/// Train one with `DiffeoDS.fit`, or read a model file (the CLI's `model.json`) with
+/// `DiffeoDS.load`.
+#[pyclass(name = "DiffeoDS", module = "odemorph", frozen)]
+pub struct PyDiffeoDs {
+    model: SavedModel,
+    report: Option<TrainReport>,
+}
+
+/// What the training observer collects: the bar or callback, and why it stopped.
+struct Watch {
+    bar: Option<Bar>,
+    callback: Option<Py<PyAny>>,
+    interrupted: bool,
+    error: Option<PyErr>,
+}
+
+impl Watch {
+    /// Draws progress, calls the callback and checks for Ctrl-C, all between two steps.
+    fn observe(&mut self, p: &Progress) -> ControlFlow<()> {
+        if let Some(bar) = &mut self.bar {
+            // The bar's own Ctrl-C flag is never set here: Python owns SIGINT.
+            let _ = bar.observe(p);
+        }
+        Python::attach(|py| {
+            if let Err(e) = py.check_signals() {
+                if e.is_instance_of::<PyKeyboardInterrupt>(py) {
+                    self.interrupted = true;
+                } else {
+                    self.error = Some(e);
+                }
+                return ControlFlow::Break(());
+            }
+            let Some(callback) = &self.callback else {
+                return ControlFlow::Continue(());
+            };
+            let answer = progress_dict(py, p).and_then(|d| callback.call1(py, (d,)));
+            match answer {
+                Ok(r)
+                    if r.bind(py).is_instance_of::<PyBool>()
+                        && !r.is_truthy(py).unwrap_or(true) =>
+                {
+                    ControlFlow::Break(())
+                }
+                Ok(_) => ControlFlow::Continue(()),
+                Err(e) => {
+                    self.error = Some(e);
+                    ControlFlow::Break(())
+                }
+            }
+        })
+    }
+}
+
+/// The observer's view of one step as a dict.
+fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("iteration", p.iteration)?;
+    d.set_item("iterations", p.iterations)?;
+    d.set_item("loss", p.loss)?;
+    d.set_item("best_loss", p.best_loss)?;
+    d.set_item("learning_rate", p.learning_rate)?;
+    d.set_item("elapsed", p.elapsed.as_secs_f64())?;
+    Ok(d)
+}
+
+/// A Python setting value as JSON (bool, int, float or str).
+fn setting_value(key: &str, v: &Bound<'_, PyAny>) -> PyResult<serde_json::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(serde_json::Value::Bool(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return match v.extract::<i64>() {
+            Ok(i) => Ok(i.into()),
+            Err(_) => Err(PyValueError::new_err(format!(
+                "setting {key}: {v} is out of range"
+            ))),
+        };
+    }
+    if v.is_instance_of::<PyFloat>() {
+        let f: f64 = v.extract()?;
+        return serde_json::Number::from_f64(f)
+            .map(serde_json::Value::Number)
+            .ok_or_else(|| PyValueError::new_err(format!("setting {key}: {f} is not finite")));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(serde_json::Value::String(v.extract()?));
+    }
+    Err(PyValueError::new_err(format!(
+        "setting {key}: expected a bool, int, float or str, got {}",
+        v.get_type().name()?
+    )))
+}
+
+/// The sampling interval of each of `n` demonstrations: one float for all, or one each.
+fn intervals(dt: Option<&Bound<'_, PyAny>>, n: usize) -> PyResult<Vec<Option<f64>>> {
+    let Some(dt) = dt else {
+        return Ok(vec![None; n]);
+    };
+    if let Ok(one) = dt.extract::<f64>() {
+        return Ok(vec![Some(one); n]);
+    }
+    let each: Vec<f64> = dt.extract().map_err(|_| {
+        PyValueError::new_err("dt: expected a float or one float per demonstration")
+    })?;
+    if each.len() != n {
+        return Err(PyValueError::new_err(format!(
+            "dt: {} values for {n} demonstrations",
+            each.len()
+        )));
+    }
+    Ok(each.into_iter().map(Some).collect())
+}
+
+/// A normalisation record from `{"scale": float, "offset": [...], "unit": str}`.
+fn parse_normalization(d: &Bound<'_, PyDict>, dim: usize) -> PyResult<Normalization> {
+    let get = |k: &str| {
+        d.get_item(k)?
+            .ok_or_else(|| PyValueError::new_err(format!("normalization: missing key {k:?}")))
+    };
+    let n = Normalization {
+        scale: get("scale")?.extract()?,
+        offset: get("offset")?.extract()?,
+        unit: match d.get_item("unit")? {
+            Some(u) => u.extract()?,
+            None => String::new(),
+        },
+    };
+    if !(n.scale.is_finite() && n.scale > 0.0)
+        || n.offset.len() != dim
+        || !n.offset.iter().all(|v| v.is_finite())
+    {
+        return Err(PyValueError::new_err(format!(
+            "normalization needs a positive scale and a finite offset of length {dim}"
+        )));
+    }
+    Ok(n)
+}
+
+/// The time stepper named `method`.
+fn stepper(method: &str) -> PyResult<TimeStepper> {
+    match method {
+        "euler" => Ok(TimeStepper::Euler),
+        "rk4" => Ok(TimeStepper::Rk4),
+        other => Err(PyValueError::new_err(format!(
+            "method: `{other}` is not a time stepper; valid: euler, rk4"
+        ))),
+    }
+}
+
+fn mode(name: &str) -> PyResult<JacobianMode> {
+    name.parse().map_err(errors::ds)
+}
+
+#[pymethods]
+impl PyDiffeoDs {
+    /// Trains a system on demonstrations.
+    ///
+    /// `positions` and `velocities` are lists with one T × d array per demonstration (all of
+    /// one dimension d). `dt` is the sampling interval (one float, or one per demonstration);
+    /// without it the default `monitor="rollout"` cannot roll the demonstrations out, so the
+    /// `loss` monitor is used unless `monitor` is given. `target` is the equilibrium x*
+    /// (default: the mean of the demonstrations' last positions). `normalization` is stored
+    /// in the model file (`Demonstrations.normalization` for LASA shapes).
+    ///
+    /// `progress`: `None` or `True` (default) draws a bar on a terminal's stderr, `False` draws none,
+    /// a callable is called after every step with a dict (`iteration`, `iterations`, `loss`,
+    /// `best_loss`, `learning_rate`, `elapsed`) and stops training by returning `False`.
+    ///
+    /// `**settings` are the keys of the CLI's `config.toml` (`iterations`, `learning_rate`,
+    /// `layers`, `width`, `method`, `steps`, ...); `seed` seeds the initialisation and the
+    /// minibatches. The GIL is released while training; Ctrl-C stops after the current step
+    /// and returns the best parameters seen (`report["termination"] == "interrupted"`).
+    #[staticmethod]
+    #[pyo3(signature = (positions, velocities, *, dt = None, target = None, seed = 0, normalization = None, progress = None, **settings))]
+    #[allow(clippy::too_many_arguments)]
+    fn fit(
+        py: Python<'_>,
+        positions: Vec<Bound<'_, PyAny>>,
+        velocities: Vec<Bound<'_, PyAny>>,
+        dt: Option<Bound<'_, PyAny>>,
+        target: Option<Bound<'_, PyAny>>,
+        seed: u64,
+        normalization: Option<Bound<'_, PyDict>>,
+        progress: Option<Bound<'_, PyAny>>,
+        settings: Option<Bound<'_, PyDict>>,
+    ) -> PyResult<Self> {
+        if positions.len() != velocities.len() {
+            return Err(PyValueError::new_err(format!(
+                "{} position arrays but {} velocity arrays",
+                positions.len(),
+                velocities.len()
+            )));
+        }
+        if positions.is_empty() {
+            return Err(PyValueError::new_err("no demonstrations"));
+        }
+        let mut overrides = serde_json::Map::new();
+        let mut monitor_given = false;
+        if let Some(s) = &settings {
+            for (k, v) in s.iter() {
+                let key: String = k.extract()?;
+                monitor_given |= key == "monitor";
+                let value = setting_value(&key, &v)?;
+                overrides.insert(key, value);
+            }
+        }
+        overrides.insert("seed".into(), seed.into());
+        let dts = intervals(dt.as_ref(), positions.len())?;
+        if dts.iter().any(Option::is_none) && !monitor_given {
+            overrides.insert("monitor".into(), "loss".into());
+        }
+        let settings = TrainSettings::with_overrides(overrides).map_err(errors::pipeline)?;
+
+        let (mut ps, mut vs) = (Vec::new(), Vec::new());
+        for (i, (p, v)) in positions.iter().zip(&velocities).enumerate() {
+            ps.push(matrix(p, &format!("positions[{i}]"))?);
+            vs.push(matrix(v, &format!("velocities[{i}]"))?);
+        }
+        let demos: Vec<_> = ps
+            .iter()
+            .zip(&vs)
+            .zip(&dts)
+            .map(|((p, v), dt)| (view2(p), view2(v), *dt))
+            .collect();
+        let full = TrainingData::from_arrays(&demos).map_err(errors::ds)?;
+        let target = match &target {
+            Some(t) => float_array(t, "target", &[1])?.as_slice()?.to_vec(),
+            None => full.mean_endpoint(),
+        };
+        let normalization = normalization
+            .map(|n| parse_normalization(&n, full.dim()))
+            .transpose()?;
+        let mut watch = Watch {
+            bar: None,
+            callback: None,
+            interrupted: false,
+            error: None,
+        };
+        match progress {
+            Some(p) if p.is_callable() => watch.callback = Some(p.unbind()),
+            Some(p) if !p.is_truthy()? => {}
+            _ => watch.bar = Some(Bar::new("fit")),
+        }
+        let trained = py.detach(|| {
+            let sets = pipeline::training_sets_of(full, &settings)?;
+            let out = pipeline::train_ds(&sets, &target, &settings, |p| watch.observe(p));
+            if let Some(bar) = &watch.bar {
+                bar.finish();
+            }
+            out
+        });
+        if let Some(e) = watch.error {
+            return Err(e);
+        }
+        let (ds, report) = trained.map_err(errors::pipeline)?;
+        Ok(Self {
+            model: SavedModel { ds, normalization },
+            report: Some(report),
+        })
+    }
+
+    /// Reads a model file (the CLI's `model.json`). Raises `OSError` if it cannot be read and
+    /// `ValueError` if it is not a valid model.
+    #[staticmethod]
+    fn load(py: Python<'_>, path: PathBuf) -> PyResult<Self> {
+        let model = py.detach(|| SavedModel::load(&path)).map_err(errors::ds)?;
+        Ok(Self {
+            model,
+            report: None,
+        })
+    }
+
+    /// Writes the model file atomically (the same format as the CLI's `model.json`).
+    fn save(&self, py: Python<'_>, path: PathBuf) -> PyResult<()> {
+        py.detach(|| self.model.save(&path)).map_err(errors::ds)
+    }
+
+    /// f(x) at each row of `x` (N × d → N × d), or at one point (d → d). `mode` picks the
+    /// push-forward: `tangent` (default), `variational`, `backward-jacobian` or `autograd`;
+    /// all agree to solver accuracy.
+    #[pyo3(signature = (x, mode = "tangent"))]
+    fn velocity<'py>(
+        &self,
+        py: Python<'py>,
+        x: &Bound<'py, PyAny>,
+        mode: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let mode = self::mode(mode)?;
+        let pts = Points::new(x, "x")?;
+        let view = pts.view();
+        let f = py
+            .detach(|| self.model.ds.velocities_array(view, mode))
+            .map_err(errors::ds)?;
+        Ok(if pts.single {
+            f.row(0).to_owned().into_pyarray(py).into_any()
+        } else {
+            f.into_pyarray(py).into_any()
+        })
+    }
+
+    /// The push-forward Jacobian J_1(y) = ∂φ_1/∂y at the latent preimage y = φ_1⁻¹(x) of each
+    /// row of `x` (N × d → N × d × d; d → d × d), so that f(x) = J_1(y) f0(y).
+    fn jacobian<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let pts = Points::new(x, "x")?;
+        let view = pts.view();
+        let j = py
+            .detach(|| self.model.ds.jacobians_array(view))
+            .map_err(errors::ds)?;
+        Ok(if pts.single {
+            j.index_axis(ndarray::Axis(0), 0)
+                .to_owned()
+                .into_pyarray(py)
+                .into_any()
+        } else {
+            j.into_pyarray(py).into_any()
+        })
+    }
+
+    /// The Lyapunov function V(x) = (y − y*)ᵀ K (y − y*), y = φ_1⁻¹(x), at each row of `x`
+    /// (N × d → N; d → float). V(x*) = 0 and V decreases along every trajectory.
+    fn lyapunov<'py>(&self, py: Python<'py>, x: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+        let pts = Points::new(x, "x")?;
+        let view = pts.view();
+        let (v, _) = py
+            .detach(|| self.model.ds.lyapunov_array(view))
+            .map_err(errors::ds)?;
+        Ok(if pts.single {
+            v[0].into_pyobject(py)?.into_any()
+        } else {
+            v.into_pyarray(py).into_any()
+        })
+    }
+
+    /// Integrates ẋ = f(x) for `steps` steps of `dt` from `x0`: one start (d → (steps + 1) × d)
+    /// or many in lockstep (N × d → N × (steps + 1) × d). `method` is `euler` (the LASA
+    /// evaluation's) or `rk4`.
+    #[pyo3(signature = (x0, dt, steps, method = "euler", mode = "tangent"))]
+    fn rollout<'py>(
+        &self,
+        py: Python<'py>,
+        x0: &Bound<'py, PyAny>,
+        dt: f64,
+        steps: usize,
+        method: &str,
+        mode: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        let config = RolloutConfig {
+            stepper: stepper(method)?,
+            mode: self::mode(mode)?,
+            ..RolloutConfig::euler(dt, steps)
+        };
+        let pts = Points::new(x0, "x0")?;
+        let view = pts.view();
+        let paths = py
+            .detach(|| self.model.ds.rollouts_array(view, &config))
+            .map_err(errors::ds)?;
+        if pts.single {
+            let one = paths
+                .into_iter()
+                .next()
+                .expect("one start gives one rollout");
+            return Ok(one.into_pyarray(py).into_any());
+        }
+        let views: Vec<_> = paths.iter().map(|p| p.view()).collect();
+        let all = ndarray::stack(ndarray::Axis(0), &views)
+            .map_err(|e| PyValueError::new_err(format!("rollouts of different lengths: {e}")))?;
+        Ok(all.into_pyarray(py).into_any())
+    }
+
+    /// State dimension d.
+    #[getter]
+    fn dim(&self) -> usize {
+        self.model.ds.dim()
+    }
+
+    /// The equilibrium x* (f(x*) = 0 exactly).
+    #[getter]
+    fn target<'py>(&self, py: Python<'py>) -> Bound<'py, numpy::PyArray1<f64>> {
+        self.model.ds.target().to_vec().into_pyarray(py)
+    }
+
+    /// The stored normalisation `{"scale", "offset", "unit"}` (x_task = scale · x + offset),
+    /// or None.
+    #[getter]
+    fn normalization<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(n) = &self.model.normalization else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("scale", n.scale)?;
+        d.set_item("offset", n.offset.clone())?;
+        d.set_item("unit", n.unit.clone())?;
+        Ok(Some(d))
+    }
+
+    /// What `fit` did (None for a loaded model): `initial_loss`, `final_loss`, `best_loss`,
+    /// `best_iteration`, `iterations_run`, `termination` (`iterations`, `budget`, `patience`
+    /// or `interrupted`), `history` [(iteration, monitored loss)], `seconds`.
+    #[getter]
+    fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(r) = &self.report else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item("initial_loss", r.initial_loss)?;
+        d.set_item("final_loss", r.final_train_loss)?;
+        d.set_item("best_loss", r.best_loss)?;
+        d.set_item("best_iteration", r.best_iteration)?;
+        d.set_item("iterations_run", r.iterations_run)?;
+        d.set_item("rollbacks", r.rollbacks)?;
+        let termination = serde_json::to_value(r.termination)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_owned))
+            .unwrap_or_default();
+        d.set_item("termination", termination)?;
+        d.set_item("history", r.history.clone())?;
+        d.set_item("seconds", r.seconds)?;
+        Ok(Some(d))
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "DiffeoDS(dim={}, target={:?})",
+            self.model.ds.dim(),
+            self.model.ds.target()
+        )
+    }
+}
