@@ -226,7 +226,7 @@ impl TrainingData {
                 .map(|k| span.start + (k * last + (n - 1) / 2) / (n - 1))
                 .collect();
             let (p, v) = self.gather(&rows);
-            let dt = span.dt.map(|dt| dt * last as f64 / (n - 1) as f64);
+            let dt = span.dt.map(|dt| dt * (last as f64 / (n - 1) as f64));
             picked.push((p, v, dt));
         }
         let refs: Vec<(&[f64], &[f64], Option<f64>)> = picked

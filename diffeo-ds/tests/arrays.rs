@@ -1,6 +1,6 @@
 //! The ndarray boundary equals the slice APIs, and array training data equals slice data.
 
-use diffeo_ds::ndarray::{Array2, ShapeBuilder, s};
+use diffeo_ds::ndarray::{Array2, Axis, ShapeBuilder, Slice};
 use diffeo_ds::{JacobianMode, RolloutConfig, TrainingData};
 
 use crate::common::random_ds;
@@ -27,10 +27,11 @@ fn array_velocities_equal_the_slice_batch_in_any_layout() {
         .velocities_array(fortran.view(), JacobianMode::Tangent)
         .unwrap();
     assert_eq!(got_f, got);
+    let stride = Slice::new(0, None, 2); // every other row: a strided view
     let every_other = ds
-        .velocities_array(xs.slice(s![..;2, ..]), JacobianMode::Tangent)
+        .velocities_array(xs.slice_axis(Axis(0), stride), JacobianMode::Tangent)
         .unwrap();
-    assert_eq!(every_other, got.slice(s![..;2, ..]));
+    assert_eq!(every_other, got.slice_axis(Axis(0), stride));
     // The wrong column count is an error, not a panic.
     assert!(
         ds.velocities_array(Array2::zeros((3, 3)).view(), JacobianMode::Tangent)

@@ -18,6 +18,9 @@ fn joints(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<franka_kin::JointVecto
     joints_from_slice(q.as_slice()?).map_err(errors::value)
 }
 
+/// A pose and a Jacobian as numpy arrays.
+type PoseAndJacobian<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>);
+
 /// Forward kinematics at joint angles `q` (7, rad): the base-frame pose `T` (4 × 4
 /// homogeneous transform) of the flange, or of the Franka Hand TCP with `tcp=True`, and the
 /// geometric Jacobian `J` (6 × 7, linear rows first).
@@ -27,7 +30,7 @@ fn fk<'py>(
     py: Python<'py>,
     q: &Bound<'py, PyAny>,
     tcp: bool,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<PoseAndJacobian<'py>> {
     let q = joints(q, "q")?;
     let a = arm(tcp).fk_arrays(&q).map_err(errors::value)?;
     let t = ndarray::Array2::from_shape_fn((4, 4), |(r, c)| a.t[4 * r + c]);

@@ -30,11 +30,10 @@ pub struct PyDiffeoDs {
     report: Option<TrainReport>,
 }
 
-/// What the training observer collects: the bar or callback, and why it stopped.
+/// The training observer's state: the bar or callback, and an error to re-raise.
 struct Watch {
     bar: Option<Bar>,
     callback: Option<Py<PyAny>>,
-    interrupted: bool,
     error: Option<PyErr>,
 }
 
@@ -47,9 +46,8 @@ impl Watch {
         }
         Python::attach(|py| {
             if let Err(e) = py.check_signals() {
-                if e.is_instance_of::<PyKeyboardInterrupt>(py) {
-                    self.interrupted = true;
-                } else {
+                // Ctrl-C ends training with the best model; another handler's error propagates.
+                if !e.is_instance_of::<PyKeyboardInterrupt>(py) {
                     self.error = Some(e);
                 }
                 return ControlFlow::Break(());
@@ -257,7 +255,6 @@ impl PyDiffeoDs {
         let mut watch = Watch {
             bar: None,
             callback: None,
-            interrupted: false,
             error: None,
         };
         match progress {
