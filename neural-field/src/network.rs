@@ -560,7 +560,7 @@ impl Network {
     /// The field and its forward tangents on the tape.
     ///
     /// `x` is `B × d`; each tangent `Tᵢ` is `B × d`. Returns `v` (`B × d`, row b = v(t, x_b)) and
-    /// `dv[i]` (`B × d`, row b = Dv(t, x_b) · Tᵢ[b], the spatial Jacobian only). Primal and
+    /// `dv[i]` (`B × d`, row b = Dv(t, x_b) · `Tᵢ[b]`, the spatial Jacobian only). Primal and
     /// tangent rows are stacked so each layer is one matrix product; reverse mode through the
     /// result gives parameter gradients of losses containing Dv (reverse over forward).
     ///
