@@ -26,11 +26,7 @@ type PoseAndJacobian<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>
 /// geometric Jacobian `J` (6 × 7, linear rows first).
 #[pyfunction]
 #[pyo3(signature = (q, tcp = false))]
-fn fk<'py>(
-    py: Python<'py>,
-    q: &Bound<'py, PyAny>,
-    tcp: bool,
-) -> PyResult<PoseAndJacobian<'py>> {
+fn fk<'py>(py: Python<'py>, q: &Bound<'py, PyAny>, tcp: bool) -> PyResult<PoseAndJacobian<'py>> {
     let q = joints(q, "q")?;
     let a = arm(tcp).fk_arrays(&q).map_err(errors::value)?;
     let t = ndarray::Array2::from_shape_fn((4, 4), |(r, c)| a.t[4 * r + c]);
