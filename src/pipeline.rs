@@ -108,14 +108,23 @@ pub fn demos_data(data: &ShapeData) -> Result<TrainingData> {
 /// # Errors
 /// Too many points for the demonstrations; bad data.
 pub fn training_sets(train: &ShapeData, settings: &TrainSettings) -> Result<TrainingSets> {
-    let full = demos_data(train)?;
+    training_sets_of(demos_data(train)?, settings)
+}
+
+/// [`training_sets`] for demonstrations of any dimension: `full` itself for `stratified`
+/// sampling, else `points_per_demo` evenly spaced pairs per demonstration with `full` for the
+/// rollout monitor.
+///
+/// # Errors
+/// Too many points for the demonstrations.
+pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<TrainingSets> {
     if settings.sampling == "stratified" {
         return Ok(TrainingSets {
             data: full,
             monitor: None,
         });
     }
-    let sub = demos_data(&train.subsample_to(settings.points_per_demo)?)?;
+    let sub = full.subsample_to(settings.points_per_demo)?;
     Ok(TrainingSets {
         data: sub,
         monitor: (settings.monitor == "rollout").then_some(full),
@@ -163,6 +172,12 @@ pub fn train_ds(
 ) -> Result<(DiffeoDs, TrainReport)> {
     settings.validate()?;
     let d = target.len();
+    if sets.data.dim() != d {
+        bail!(
+            "the target has dimension {d} but the demonstrations have dimension {}",
+            sets.data.dim()
+        );
+    }
     let demos = sets.monitor.as_ref().unwrap_or(&sets.data);
     let spread = spread_about(demos, target);
     let mut observer = observer;
@@ -186,8 +201,14 @@ pub fn train_ds(
         )
         .context("training")?;
         report.restarts = restart;
-        let error = diffeo_ds::rollout_error(&ds, demos).unwrap_or(f64::INFINITY);
+        // Without sampling intervals there is no rollout to judge a collapse by: one attempt.
+        let Ok(error) = diffeo_ds::rollout_error(&ds, demos) else {
+            best = Some((ds, report, f64::NAN));
+            break;
+        };
         let interrupted = report.termination == TerminationReason::Interrupted;
+        // A rollout that left the finite numbers is the worst attempt, never the kept one.
+        let error = if error.is_finite() { error } else { f64::INFINITY };
         if best.as_ref().is_none_or(|(_, _, e)| error < *e) {
             best = Some((ds, report, error));
         }

@@ -1,5 +1,6 @@
 #![doc = include_str!("../README.md")]
 
+mod arrays;
 mod autograd;
 mod ds;
 mod error;
@@ -12,6 +13,7 @@ mod tape_flow;
 mod train;
 mod trajectory;
 
+pub use arrays::DemoArrays;
 pub use autograd::inverse_flow_with_jacobian;
 pub use ds::{BATCH_CHUNK, DiffeoDs, JacobianMode, LatentDynamics};
 pub use error::DsError;
@@ -26,6 +28,8 @@ pub use train::{
 };
 pub use trajectory::{TrajectoryLoss, trajectory_loss, trajectory_loss_and_gradient};
 
+/// Re-exported for the array APIs.
+pub use ndarray;
 /// Re-exported so users can build fields and pick solvers without naming the leaf crates.
 pub use neural_field;
 /// Re-exported so users can pick solvers without naming the leaf crate.
