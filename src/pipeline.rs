@@ -6,8 +6,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use diffeo_ds::{
-    DiffeoDs, JacobianMode, LatentDynamics, Normalization, Progress, RolloutConfig, SavedModel,
-    TerminationReason, TrainReport, TrainingData,
+    DiffeoDs, DsError, JacobianMode, LatentDynamics, Normalization, Progress, RolloutConfig,
+    SavedModel, TerminationReason, TrainReport, TrainingData,
 };
 use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
@@ -201,14 +201,17 @@ pub fn train_ds(
         )
         .context("training")?;
         report.restarts = restart;
-        // Without sampling intervals there is no rollout to judge a collapse by: one attempt.
-        let Ok(error) = diffeo_ds::rollout_error(&ds, demos) else {
-            best = Some((ds, report, f64::NAN));
-            break;
+        let error = match diffeo_ds::rollout_error(&ds, demos) {
+            Ok(e) if e.is_finite() => e,
+            // Without sampling intervals there is no rollout to judge a collapse by.
+            Err(DsError::InvalidConfig(_)) => {
+                best = Some((ds, report, f64::NAN));
+                break;
+            }
+            // A rollout that left the finite numbers: the worst attempt, never the kept one.
+            Ok(_) | Err(_) => f64::INFINITY,
         };
         let interrupted = report.termination == TerminationReason::Interrupted;
-        // A rollout that left the finite numbers is the worst attempt, never the kept one.
-        let error = if error.is_finite() { error } else { f64::INFINITY };
         if best.as_ref().is_none_or(|(_, _, e)| error < *e) {
             best = Some((ds, report, error));
         }
