@@ -12,13 +12,18 @@
 //! `[zᵢ × (p − oᵢ); zᵢ]` — linear velocity rows first, angular velocity rows last, so that the
 //! twist `[v; ω] = J(q) q̇`.
 //!
+//! FK and the Jacobian are plain functions of `q`: they evaluate any finite configuration, also
+//! outside the joint limits (e.g. the zero pose, where joint 4 is past its upper limit), and
+//! report which joints violate the limits. Limits are enforced where motion is commanded: the
+//! position IK, the velocity IK and the controllers built on them.
+//!
 //! Everything here works on fixed-size stack types: no heap allocation.
 
 use nalgebra::{Matrix3, Rotation3, SMatrix, Translation3, Vector3};
 
 use crate::Pose;
-use crate::error::KinError;
-use crate::model::{Arm, FLANGE_D, JOINTS, JointVector, PANDA_DH};
+use crate::error::{KinError, check_finite};
+use crate::model::{Arm, FLANGE_D, JOINTS, JointVector, LimitViolations, PANDA_DH};
 use crate::pose::pose_to_row_major;
 
 /// The 6×7 geometric Jacobian `J(q)` in the base frame, linear rows first.
@@ -31,6 +36,8 @@ pub struct Kinematics {
     pub pose: Pose,
     /// `J(q)`, 6×7, base frame, linear rows first, reference point at the tool origin.
     pub jacobian: Jacobian,
+    /// The joints of `q` outside the arm's position limits (empty within limits).
+    pub violations: LimitViolations,
 }
 
 impl Kinematics {
@@ -45,7 +52,14 @@ impl Kinematics {
         FkArrays {
             t: pose_to_row_major(&self.pose),
             j,
+            within_limits: self.violations.is_empty(),
+            violations: self.violations,
         }
+    }
+
+    /// `true` when every joint of `q` lies within the arm's position limits.
+    pub fn within_limits(&self) -> bool {
+        self.violations.is_empty()
     }
 }
 
@@ -56,6 +70,10 @@ pub struct FkArrays {
     pub t: [f64; 16],
     /// The Jacobian, 6 rows of 7.
     pub j: [[f64; JOINTS]; 6],
+    /// Every joint within its position limits.
+    pub within_limits: bool,
+    /// The joints outside their limits.
+    pub violations: LimitViolations,
 }
 
 /// Every frame along the chain, base-frame poses.
@@ -84,7 +102,7 @@ fn to_pose(r: &Matrix3<f64>, p: &Vector3<f64>) -> Pose {
 }
 
 impl Arm {
-    /// The chain for a configuration already known to be finite and within limits.
+    /// The chain for a configuration already known to be finite.
     pub(crate) fn chain(&self, q: &JointVector) -> Chain {
         let mut r = [Matrix3::identity(); JOINTS];
         let mut p = [Vector3::zeros(); JOINTS];
@@ -139,13 +157,15 @@ impl Arm {
     /// let q = JointVector::from([0.0, 0.0, 0.0, -0.0698, 0.0, 0.0, 0.0]);
     /// let t = Arm::panda().forward_kinematics(&q).unwrap();
     /// assert!(t.translation.vector.z > 0.9); // nearly stretched upwards
-    /// assert!(Arm::panda().forward_kinematics(&JointVector::zeros()).is_err()); // q4 = 0 > q4_max
+    /// // q = 0 is past q4_max = −0.0698 but still has a pose: the flange at (0.088, 0, 0.926).
+    /// let zero = Arm::panda().forward_kinematics(&JointVector::zeros()).unwrap();
+    /// assert!((zero.translation.vector.z - 0.926).abs() < 1e-12);
     /// ```
     ///
     /// # Errors
-    /// [`KinError::NonFinite`] or [`KinError::OutsideLimits`].
+    /// [`KinError::NonFinite`].
     pub fn forward_kinematics(&self, q: &JointVector) -> Result<Pose, KinError> {
-        self.limits().check(q)?;
+        check_finite("q", q.iter())?;
         let c = self.chain(q);
         Ok(to_pose(&c.tool_r, &c.tool_p))
     }
@@ -153,9 +173,9 @@ impl Arm {
     /// All frames: joints 1..7, flange and tool.
     ///
     /// # Errors
-    /// [`KinError::NonFinite`] or [`KinError::OutsideLimits`].
+    /// [`KinError::NonFinite`].
     pub fn link_frames(&self, q: &JointVector) -> Result<LinkFrames, KinError> {
-        self.limits().check(q)?;
+        check_finite("q", q.iter())?;
         let c = self.chain(q);
         Ok(LinkFrames {
             joints: std::array::from_fn(|i| to_pose(&c.r[i], &c.p[i])),
@@ -167,29 +187,31 @@ impl Arm {
     /// The geometric Jacobian `J(q)` (6×7, base frame, linear rows first) of the tool point.
     ///
     /// # Errors
-    /// [`KinError::NonFinite`] or [`KinError::OutsideLimits`].
+    /// [`KinError::NonFinite`].
     pub fn jacobian(&self, q: &JointVector) -> Result<Jacobian, KinError> {
-        self.limits().check(q)?;
+        check_finite("q", q.iter())?;
         Ok(Self::chain_jacobian(&self.chain(q)))
     }
 
-    /// Pose and Jacobian from one pass along the chain (the per-tick call).
+    /// Pose and Jacobian from one pass along the chain (the per-tick call), with the joints
+    /// that violate the position limits.
     ///
     /// # Errors
-    /// [`KinError::NonFinite`] or [`KinError::OutsideLimits`].
+    /// [`KinError::NonFinite`].
     pub fn kinematics(&self, q: &JointVector) -> Result<Kinematics, KinError> {
-        self.limits().check(q)?;
+        check_finite("q", q.iter())?;
         let c = self.chain(q);
         Ok(Kinematics {
             pose: to_pose(&c.tool_r, &c.tool_p),
             jacobian: Self::chain_jacobian(&c),
+            violations: self.limits().violations(q),
         })
     }
 
     /// Yoshikawa's manipulability `w(q) = √det(J Jᵀ)` (0 at a singularity).
     ///
     /// # Errors
-    /// [`KinError::NonFinite`] or [`KinError::OutsideLimits`].
+    /// [`KinError::NonFinite`].
     pub fn manipulability(&self, q: &JointVector) -> Result<f64, KinError> {
         let j = self.jacobian(q)?;
         Ok((j * j.transpose()).determinant().max(0.0).sqrt())
@@ -198,7 +220,7 @@ impl Arm {
     /// FK + Jacobian as plain arrays (row-major `T`, 6 rows of 7 for `J`), ready for JSON.
     ///
     /// # Errors
-    /// [`KinError::NonFinite`] or [`KinError::OutsideLimits`].
+    /// [`KinError::NonFinite`].
     pub fn fk_arrays(&self, q: &JointVector) -> Result<FkArrays, KinError> {
         Ok(self.kinematics(q)?.to_arrays())
     }

@@ -14,7 +14,7 @@ pub use error::KinError;
 pub use fk::{FkArrays, Jacobian, Kinematics, LinkFrames};
 pub use model::{
     Arm, CartesianBound, CartesianLimits, DhRow, FLANGE_D, FRANKA_HAND_TCP_Z, JOINTS, JointLimits,
-    JointVector, PANDA_DH, READY_POSE, RobotModel, Tool, joints_from_slice,
+    JointVector, LimitViolations, PANDA_DH, READY_POSE, RobotModel, Tool, joints_from_slice,
 };
 pub use pose::{
     POSE_TOLERANCE, pose_distance, pose_error, pose_from_matrix, pose_from_row_major,

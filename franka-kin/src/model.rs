@@ -251,6 +251,23 @@ impl JointLimits {
         Ok(())
     }
 
+    /// The joints of `q` outside `[q_min, q_max]` (NaN counts as outside).
+    ///
+    /// ```
+    /// use franka_kin::{JointLimits, JointVector};
+    /// let v = JointLimits::PANDA.violations(&JointVector::zeros()); // q4_max = −0.0698
+    /// assert_eq!(v.joints().collect::<Vec<_>>(), vec![3]);
+    /// ```
+    pub fn violations(&self, q: &JointVector) -> LimitViolations {
+        let mut mask = 0u8;
+        for i in 0..JOINTS {
+            if !(q[i] >= self.q_min[i] && q[i] <= self.q_max[i]) {
+                mask |= 1 << i;
+            }
+        }
+        LimitViolations(mask)
+    }
+
     /// Mid-range configuration `(q_min + q_max) / 2`.
     pub fn center(&self) -> JointVector {
         JointVector::from_fn(|i, _| 0.5 * (self.q_min[i] + self.q_max[i]))
@@ -275,6 +292,23 @@ impl JointLimits {
                 (q[i] - self.q_min[i]).min(self.q_max[i] - q[i]) / half
             })
             .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// The set of joints whose position lies outside its limits (empty when within limits).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct LimitViolations(u8);
+
+impl LimitViolations {
+    /// `true` when no joint violates its limits.
+    pub fn is_empty(&self) -> bool {
+        self.0 == 0
+    }
+
+    /// The violating joints, 0-based (joint 1 of the Franka documentation is index 0).
+    pub fn joints(&self) -> impl Iterator<Item = usize> + use<> {
+        let mask = self.0;
+        (0..JOINTS).filter(move |i| mask & (1 << i) != 0)
     }
 }
 

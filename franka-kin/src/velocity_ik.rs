@@ -26,8 +26,11 @@
 //!
 //! **Scaling.** [`JointLimits::scale_velocity`] finds the largest `s ∈ [0, 1]` such that `s q̇`
 //! satisfies the velocity limits, the acceleration limits relative to the previous command
-//! (`|s q̇ − q̇_prev| ≤ q̈_max dt`), and keeps `q + s q̇ dt` inside the position limits. A uniform
-//! factor keeps the task direction: `J (s q̇) = s ẋ`.
+//! (`|s q̇ − q̇_prev| ≤ q̈_max dt`), the jerk limits relative to the previous acceleration
+//! (`|(s q̇ − q̇_prev)/dt − q̈_prev| ≤ q⃛_max dt`), and keeps `q + s q̇ dt` inside the position
+//! limits. A uniform factor keeps the task direction: `J (s q̇) = s ẋ`. When no uniform factor
+//! fits (e.g. the jerk limit forbids stopping an acceleration at once), each joint is clamped to
+//! its admissible interval instead.
 
 use nalgebra::{Cholesky, SMatrix, SVector, Vector3, Vector6};
 
@@ -209,6 +212,11 @@ pub struct StepLimits {
     pub velocity_fraction: f64,
     /// Fraction of `q̈_max` allowed, in (0, 1].
     pub acceleration_fraction: f64,
+    /// Joint acceleration `(q̇_prev − q̇_prev2)/dt` of the previous tick, for the jerk limit
+    /// (`None` skips the jerk constraint; it needs `previous_dq` too).
+    pub previous_ddq: Option<JointVector>,
+    /// Fraction of `q⃛_max` allowed, in (0, 1].
+    pub jerk_fraction: f64,
     /// Distance (rad) to keep from the position limits.
     pub position_margin: f64,
     /// Position-based velocity limits to apply on top of `q̇_max` (e.g.
@@ -224,13 +232,21 @@ impl StepLimits {
             previous_dq: None,
             velocity_fraction: 1.0,
             acceleration_fraction: 1.0,
+            previous_ddq: None,
+            jerk_fraction: 1.0,
             position_margin: 0.0,
             position_based: None,
         }
     }
 
     fn validate(&self) -> Result<(), KinError> {
-        let checks: [(&'static str, f64, bool, &'static str); 4] = [
+        let checks: [(&'static str, f64, bool, &'static str); 5] = [
+            (
+                "jerk_fraction",
+                self.jerk_fraction,
+                self.jerk_fraction > 0.0 && self.jerk_fraction <= 1.0,
+                "must lie in (0, 1]",
+            ),
             ("dt", self.dt, self.dt > 0.0, "must be finite and > 0"),
             (
                 "velocity_fraction",
@@ -262,6 +278,9 @@ impl StepLimits {
         }
         if let Some(p) = &self.previous_dq {
             check_finite("previous_dq", p.iter())?;
+        }
+        if let Some(p) = &self.previous_ddq {
+            check_finite("previous_ddq", p.iter())?;
         }
         Ok(())
     }
@@ -382,9 +401,15 @@ impl JointLimits {
         for i in 0..JOINTS {
             let (mut lo, mut hi) = safe[i];
             if let Some(prev) = &step.previous_dq {
-                let a = self.ddq_max[i] * step.acceleration_fraction * dt;
-                lo = lo.max(prev[i] - a);
-                hi = hi.min(prev[i] + a);
+                let a = self.ddq_max[i] * step.acceleration_fraction;
+                let (mut a_lo, mut a_hi) = (-a, a);
+                if let Some(prev_a) = &step.previous_ddq {
+                    let j = self.dddq_max[i] * step.jerk_fraction * dt;
+                    a_lo = a_lo.max(prev_a[i] - j);
+                    a_hi = a_hi.min(prev_a[i] + j);
+                }
+                lo = lo.max(prev[i] + a_lo * dt);
+                hi = hi.min(prev[i] + a_hi * dt);
             }
             boxes[i] = (lo, hi);
             let c = dq[i];

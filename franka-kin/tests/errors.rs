@@ -42,7 +42,16 @@ fn joints_outside_limits() {
     let arm = Arm::panda();
     let mut q = ready();
     q[3] = 0.0; // q4_max = −0.0698
-    match arm.forward_kinematics(&q) {
+    // FK and the Jacobian evaluate the configuration and name the violating joint.
+    let kin = arm.kinematics(&q).unwrap();
+    assert!(!kin.within_limits());
+    assert_eq!(kin.violations.joints().collect::<Vec<_>>(), vec![3]);
+    assert!(!kin.to_arrays().within_limits);
+    assert!(arm.forward_kinematics(&q).is_ok() && arm.jacobian(&q).is_ok());
+    assert!(arm.kinematics(&ready()).unwrap().within_limits());
+    // Commanding motion from there is refused, with the joint and its limits.
+    let v = Task::Position(Vector3::new(0.1, 0.0, 0.0));
+    match arm.velocity_ik(&q, &v, &VelocityIkConfig::default(), None) {
         Err(KinError::OutsideLimits {
             joint,
             value,
@@ -58,9 +67,11 @@ fn joints_outside_limits() {
     // The FR3's q6 range starts at 0.4398: the Panda's q6 = 0.1 is outside it.
     let mut q = ready();
     q[5] = 0.1;
-    assert!(Arm::panda().forward_kinematics(&q).is_ok());
+    assert!(Arm::panda().kinematics(&q).unwrap().within_limits());
+    let fr3 = Arm::fr3().kinematics(&q).unwrap();
+    assert_eq!(fr3.violations.joints().collect::<Vec<_>>(), vec![5]);
     assert!(matches!(
-        Arm::fr3().forward_kinematics(&q),
+        Arm::fr3().velocity_ik(&q, &v, &VelocityIkConfig::default(), None),
         Err(KinError::OutsideLimits { joint: 5, .. })
     ));
 }

@@ -5,7 +5,7 @@ use franka_kin::{Arm, JointVector, READY_POSE, RobotModel, Tool};
 use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
 use proptest::prelude::*;
 
-use crate::common::{config_within, unlimited};
+use crate::common::config_within;
 
 fn assert_vec_eq(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) {
     for k in 0..3 {
@@ -20,11 +20,18 @@ fn assert_mat_eq(a: &Matrix3<f64>, b: &Matrix3<f64>, tol: f64) {
 }
 
 /// Franka's DH table: at q = 0 the flange is at (0.088, 0, 0.926) m, z axis pointing down
-/// (x = 0.0825 − 0.0825 + 0.088, z = 0.333 + 0.316 + 0.384 − 0.107).
+/// (x = 0.0825 − 0.0825 + 0.088, z = 0.333 + 0.316 + 0.384 − 0.107). FK evaluates it with the
+/// Panda's own limits, reporting joint 4 (index 3, q4_max = −0.0698) as the only violation.
 #[test]
 fn flange_at_zero_configuration_matches_documentation() {
-    let arm = unlimited(Arm::panda());
-    let t = arm.forward_kinematics(&JointVector::zeros()).unwrap();
+    let arm = Arm::panda();
+    let kin = arm.kinematics(&JointVector::zeros()).unwrap();
+    assert_eq!(kin.violations.joints().collect::<Vec<_>>(), vec![3]);
+    assert_eq!(
+        kin.pose,
+        arm.forward_kinematics(&JointVector::zeros()).unwrap()
+    );
+    let t = kin.pose;
     assert_vec_eq(
         &t.translation.vector,
         &Vector3::new(0.088, 0.0, 0.926),
@@ -45,9 +52,7 @@ fn flange_at_zero_configuration_matches_documentation() {
 /// of joints 2, 4, 6 the opposite way, a sign convention; the lines are what must agree.)
 #[test]
 fn joint_axes_at_zero_match_screw_table() {
-    let frames = unlimited(Arm::panda())
-        .link_frames(&JointVector::zeros())
-        .unwrap();
+    let frames = Arm::panda().link_frames(&JointVector::zeros()).unwrap();
     let points = [
         [0.0, 0.0, 0.333],
         [0.0, 0.0, 0.333],

@@ -188,8 +188,8 @@ fn scaling_at_limits() {
 /// A 1 kHz kinematic loop of the kind the reaching pipeline runs: a linear Cartesian DS
 /// `ẋ = −4 (x − x*)` clipped to 0.25 m/s, orientation held, null space toward the ready pose,
 /// every step scaled to the limits. Over 4 s the tool reaches a point 0.3 m away to < 0.1 mm,
-/// the orientation stays within 1 mrad, and no position, velocity or acceleration limit is
-/// ever exceeded.
+/// the orientation stays within 1 mrad, and no position, velocity, acceleration or jerk limit
+/// is ever exceeded.
 #[test]
 fn closed_loop_reach_respects_limits() {
     let arm = Arm::panda().with_tool(Tool::FrankaHand);
@@ -200,6 +200,7 @@ fn closed_loop_reach_respects_limits() {
     let cfg = with_rest();
     let dt = 1e-3;
     let mut prev = JointVector::zeros();
+    let mut prev_ddq = JointVector::zeros();
     let mut worst_orientation: f64 = 0.0;
     for _ in 0..4000 {
         let k = arm.kinematics(&q).unwrap();
@@ -211,6 +212,7 @@ fn closed_loop_reach_respects_limits() {
         let task = Task::hold_orientation(v, &k.pose, &start.rotation, 5.0);
         let step = StepLimits {
             previous_dq: Some(prev),
+            previous_ddq: Some(prev_ddq),
             position_margin: 1e-3,
             ..StepLimits::new(dt)
         };
@@ -220,9 +222,12 @@ fn closed_loop_reach_respects_limits() {
         for i in 0..7 {
             assert!(out.dq[i].abs() <= lim.dq_max[i] * (1.0 + 1e-12));
             assert!((out.dq[i] - prev[i]).abs() <= lim.ddq_max[i] * dt * (1.0 + 1e-9) + 1e-15);
+            let ddq = (out.dq[i] - prev[i]) / dt;
+            assert!((ddq - prev_ddq[i]).abs() <= lim.dddq_max[i] * dt * (1.0 + 1e-6));
         }
         q += out.dq * dt;
         assert!(lim.contains(&q), "left the limits at {q:?}");
+        prev_ddq = (out.dq - prev) / dt;
         prev = out.dq;
         let (_, dr) = franka_kin::pose_distance(&k.pose, &start);
         worst_orientation = worst_orientation.max(dr);
@@ -234,6 +239,49 @@ fn closed_loop_reach_respects_limits() {
         worst_orientation < 1e-3,
         "orientation drifted by {worst_orientation:e} rad"
     );
+}
+
+/// From rest, one tick may change the acceleration by at most q⃛_max dt, so the velocity by
+/// q⃛_max dt²: joint 1 (q⃛_max = 7500 rad/s³) reaches 7.5e-3 rad/s after 1 ms, with the step's
+/// direction kept; with the jerk constraint off only q̈_max dt = 15e-3 rad/s applies.
+#[test]
+fn jerk_limit_from_rest() {
+    let lim = JointLimits::PANDA;
+    let dq = JointVector::from([1.0, 0.5, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let step = StepLimits {
+        previous_dq: Some(JointVector::zeros()),
+        previous_ddq: Some(JointVector::zeros()),
+        ..StepLimits::new(1e-3)
+    };
+    let s = lim.scale_velocity(&lim.center(), &dq, &step).unwrap();
+    assert!((s.dq[0] - 7.5e-3).abs() < 1e-15, "{:?}", s.dq);
+    assert!((s.scale.unwrap() - 7.5e-3).abs() < 1e-15);
+    let s = lim
+        .scale_velocity(
+            &lim.center(),
+            &dq,
+            &StepLimits {
+                previous_ddq: None,
+                ..step
+            },
+        )
+        .unwrap();
+    assert!((s.dq[0] - 15e-3).abs() < 1e-15, "{:?}", s.dq);
+    // An acceleration of 15 rad/s² cannot stop within a tick: the velocity keeps growing.
+    let step = StepLimits {
+        previous_dq: Some(JointVector::from([0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        previous_ddq: Some(JointVector::from([15.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])),
+        ..step
+    };
+    let hold = JointVector::from([0.1, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]);
+    let s = lim.scale_velocity(&lim.center(), &hold, &step).unwrap();
+    assert!(s.scale.is_none());
+    assert!((s.dq[0] - (0.1 + 7.5e-3)).abs() < 1e-12, "{:?}", s.dq);
+    let bad = StepLimits {
+        jerk_fraction: 0.0,
+        ..step
+    };
+    assert!(lim.scale_velocity(&lim.center(), &hold, &bad).is_err());
 }
 
 /// FR3 position-based velocity limits against a hand-computed value: joint 1 at 0.1 rad below

@@ -63,6 +63,10 @@ struct FkOut {
     t: Vec<f64>,
     #[serde(rename = "J")]
     j: Vec<Vec<f64>>,
+    /// Every joint within the Panda's position limits.
+    within_limits: bool,
+    /// The joints outside their limits, 1-based as in Franka's documentation.
+    violating_joints: Vec<usize>,
 }
 
 /// Runs `odemorph fk`.
@@ -72,6 +76,8 @@ pub fn run_fk(args: &FkArgs) -> Result<()> {
     let out = FkOut {
         t: a.t.to_vec(),
         j: a.j.iter().map(|r| r.to_vec()).collect(),
+        within_limits: a.within_limits,
+        violating_joints: a.violations.joints().map(|i| i + 1).collect(),
     };
     println!("{}", serde_json::to_string(&out)?);
     Ok(())

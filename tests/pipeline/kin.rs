@@ -32,6 +32,25 @@ fn fk_at_the_ready_pose_matches_moveit() {
     let j = v["J"].as_array().unwrap();
     assert_eq!(j.len(), 6);
     assert!(j.iter().all(|r| r.as_array().unwrap().len() == 7));
+    assert_eq!(v["within_limits"], true);
+    assert_eq!(v["violating_joints"], serde_json::json!([]));
+}
+
+/// q = 0 is outside joint 4's range but FK still evaluates it: the flange at (0.088, 0, 0.926).
+#[test]
+fn fk_at_zero_reports_the_violated_joint() {
+    let out = run(&["fk", "--q", "0,0,0,0,0,0,0"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for (i, want) in [(3, 0.088), (7, 0.0), (11, 0.926)] {
+        assert_relative_eq!(v["T"][i].as_f64().unwrap(), want, epsilon = 1e-12);
+    }
+    assert_eq!(v["within_limits"], false);
+    assert_eq!(v["violating_joints"], serde_json::json!([4]));
 }
 
 #[test]
@@ -76,7 +95,8 @@ fn ik_of_fk_reaches_the_pose() {
 fn bad_joint_vectors_fail_cleanly() {
     for (args, needle) in [
         (vec!["fk", "--q", "0,0,0"], "needs 7 numbers"),
-        (vec!["fk", "--q", "0,0,0,0,0,0,0"], "outside its limits"),
+        (vec!["fk", "--q", "0,0,nan,0,0,0,0"], "non-finite"),
+        (vec!["ik", "--position", "0.3,0,0.5", "--initial", "0,0,0,0,0,0,0"], "outside its limits"),
         (vec!["ik", "--position", "2,0,0"], "unreachable"),
     ] {
         let out = run(&args);
