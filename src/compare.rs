@@ -16,6 +16,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use baselines::{Demonstration, DmpConfig, MotionModel, SdsEfConfig};
+use diffeo_ds::TerminationReason;
 use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
@@ -291,10 +292,11 @@ pub struct MethodRun {
 }
 
 /// Trains `method` on `shape` under `protocol` with `seed` and scores its rollouts. `stop` is
-/// polled between ODE training steps (true ends training with the best parameters so far).
+/// polled between ODE training steps; true stops the training and the job is an error.
 ///
 /// # Errors
-/// Invalid settings or data, divergent training, a failed rollout or metric.
+/// Invalid settings or data, divergent training, an interrupted ODE training, a failed
+/// rollout or metric.
 pub fn run_method(
     bench: &BenchShape,
     method: MethodKind,
@@ -328,6 +330,15 @@ pub fn run_method(
                     ControlFlow::Continue(())
                 }
             })?;
+            // A stopped training is not a finished trial: scoring and saving it would let a
+            // resumed benchmark reuse a model trained for fewer steps than its settings say.
+            if report.termination == TerminationReason::Interrupted {
+                bail!(
+                    "interrupted after {} of {} training steps (not saved)",
+                    report.iterations_run,
+                    ode.iterations
+                );
+            }
             let fit_seconds = fitted();
             let repros = eval
                 .demos

@@ -41,6 +41,10 @@ enum Command {
     Ik(cli::kin::IkArgs),
     /// Learn a 3-D Cartesian DS from one demonstration and run it on a simulated Panda at 1 kHz.
     Reach(cli::reach::ReachArgs),
+    /// Convergence and Lyapunov check of a saved 2-D model from random and far-away starts (JSON).
+    Check(cli::check::CheckArgs),
+    /// Re-save a version-1 model file (no checksum) as version 2, with a checksum.
+    UpgradeModel(cli::upgrade::UpgradeArgs),
 }
 
 fn main() -> ExitCode {
@@ -55,6 +59,8 @@ fn main() -> ExitCode {
         Command::Fk(args) => cli::kin::run_fk(args),
         Command::Ik(args) => cli::kin::run_ik(args),
         Command::Reach(args) => cli::reach::run(args),
+        Command::Check(args) => cli::check::run(args),
+        Command::UpgradeModel(args) => cli::upgrade::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

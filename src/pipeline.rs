@@ -12,6 +12,7 @@ use diffeo_ds::{
 use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
+use crate::csv_table::CsvTable;
 use crate::settings::TrainSettings;
 
 /// A shape's data in model (normalised) coordinates with its map back to millimetres.
@@ -351,23 +352,31 @@ pub fn evaluate(ds: &DiffeoDs, set: &ShapeSet) -> Result<Evaluation> {
 
 /// `rollouts.csv`: `demo,step,demo_x,demo_y,repro_x,repro_y` in model units, full precision;
 /// `demo` is the demonstration's index in the file.
-pub fn rollouts_csv(eval: &Evaluation) -> String {
+pub fn rollouts_csv(eval: &Evaluation) -> CsvTable {
     let ids: Vec<usize> = (0..eval.demos.len()).collect();
     rollouts_csv_of(&ids, &eval.demos, &eval.repros)
 }
 
 /// [`rollouts_csv`] for any demonstrations and reproductions, `ids[k]` naming pair k.
-pub fn rollouts_csv_of(ids: &[usize], demos: &[Vec<[f64; 2]>], repros: &[Vec<[f64; 2]>]) -> String {
-    let mut s = String::from("demo,step,demo_x,demo_y,repro_x,repro_y\n");
+pub fn rollouts_csv_of(
+    ids: &[usize],
+    demos: &[Vec<[f64; 2]>],
+    repros: &[Vec<[f64; 2]>],
+) -> CsvTable {
+    let mut t = CsvTable::new(&["demo", "step", "demo_x", "demo_y", "repro_x", "repro_y"]);
     for ((k, d), r) in ids.iter().zip(demos).zip(repros) {
         for (i, (p, q)) in d.iter().zip(r).enumerate() {
-            s.push_str(&format!(
-                "{k},{i},{:?},{:?},{:?},{:?}\n",
-                p[0], p[1], q[0], q[1]
-            ));
+            t.push(vec![
+                k.to_string(),
+                i.to_string(),
+                format!("{:?}", p[0]),
+                format!("{:?}", p[1]),
+                format!("{:?}", q[0]),
+                format!("{:?}", q[1]),
+            ]);
         }
     }
-    s
+    t
 }
 
 /// Finds the shape a model was trained on: `hint` if given (checked against the model's

@@ -116,7 +116,7 @@ pub struct TrainFlags {
     #[arg(long)]
     pub iters: Option<usize>,
     /// Base learning rate.
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub lr: Option<f64>,
     /// Hidden layers / residual blocks.
     #[arg(long)]
@@ -130,7 +130,9 @@ pub struct TrainFlags {
     /// Architecture: mlp, resnet, resnet-ln.
     #[arg(long)]
     pub architecture: Option<String>,
-    /// Runge–Kutta method of the flow.
+    /// Runge–Kutta method of the flow, run with --steps fixed steps: rk4 (Kutta's 3/8 rule, as
+    /// torchdiffeq's `rk4`; alias rk4-38), rk4-classic (the classic RK4), euler, midpoint, heun2,
+    /// heun3, ….
     #[arg(long)]
     pub method: Option<String>,
     /// Flow steps over [0, 1].
@@ -155,13 +157,13 @@ pub struct TrainFlags {
     #[arg(long)]
     pub monitor: Option<String>,
     /// Wall-clock training budget, e.g. `90s`, `2m` or `90` (seconds); 0 = none.
-    #[arg(long, value_parser = parse_seconds)]
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_seconds)]
     pub budget: Option<f64>,
     /// Threads of the gradient.
     #[arg(long)]
     pub threads: Option<usize>,
     /// Gradient-norm clip (0 = none).
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub grad_clip: Option<f64>,
     /// Evaluate the monitor every this many steps.
     #[arg(long)]
@@ -296,7 +298,10 @@ impl TrainSettings {
             );
         }
         if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            bail!("learning_rate must be positive, got {}", self.learning_rate);
+            bail!(
+                "learning_rate (--lr) must be a finite number > 0, e.g. 1e-3; got {}",
+                self.learning_rate
+            );
         }
         if !(self.final_lr_fraction.is_finite() && (0.0..=1.0).contains(&self.final_lr_fraction)) {
             bail!(

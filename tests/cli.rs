@@ -184,3 +184,42 @@ fn bad_arguments_give_one_line_errors() {
     ]));
     assert!(err.contains("step count"), "{err}");
 }
+
+/// `rk4` is Kutta's 3/8 rule (torchdiffeq's naming): `--help` says so, `rk4-38` is the same
+/// method, and `rk4-classic` is a different one.
+#[test]
+fn rk4_is_the_three_eighths_rule_with_an_alias() {
+    let help = String::from_utf8_lossy(&odemorph(&["ode", "--help"]).stdout).to_string();
+    assert!(
+        help.contains("3/8 rule") && help.contains("rk4-38"),
+        "{help}"
+    );
+    let train_help = String::from_utf8_lossy(&odemorph(&["train", "--help"]).stdout).to_string();
+    assert!(
+        train_help.contains("3/8 rule") && train_help.contains("rk4-38"),
+        "{train_help}"
+    );
+    let y = |method: &str| {
+        json(&odemorph(&[
+            "ode",
+            "--method",
+            method,
+            "--problem",
+            "lorenz",
+            "--steps",
+            "50",
+        ]))["y_end"]
+            .clone()
+    };
+    let (r, alias, classic) = (y("rk4"), y("rk4-38"), y("rk4-classic"));
+    assert_eq!(r, alias);
+    assert_ne!(r, classic);
+    let err = stderr_line(&odemorph(&[
+        "ode",
+        "--method",
+        "rk4-39",
+        "--problem",
+        "lorenz",
+    ]));
+    assert!(err.contains("rk4 (or rk4-38)"), "{err}");
+}

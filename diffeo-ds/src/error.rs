@@ -25,8 +25,9 @@ pub enum DsError {
         /// Where the value appeared.
         what: &'static str,
     },
-    /// The ODE solver failed (step size underflow, too many steps, non-finite state).
-    #[error("ODE solve failed: {0}")]
+    /// The ODE solver failed (step size underflow, too many steps, non-finite state). The
+    /// solver's error is the [`source`](std::error::Error::source), not repeated in the message.
+    #[error("ODE solve failed")]
     Solver(#[from] SolveError),
     /// A Jacobian of the flow was singular (cannot happen for an exact flow; signals a
     /// numerically broken network or solver setting).
@@ -52,15 +53,32 @@ pub enum DsError {
         learning_rate: f64,
     },
     /// Reading or writing a model file failed.
-    #[error("{path}: {source}")]
+    #[error("I/O error on {}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
+        /// The underlying error (the [`source`](std::error::Error::source), not repeated in
+        /// the message).
+        #[source]
         source: std::io::Error,
     },
+    /// A model file's numbers are not the ones that were saved: the checksum stored in it
+    /// differs from the one computed from its contents (a damaged or edited file).
+    #[error(
+        "{}: checksum mismatch (stored {stored}, computed {computed}): the file was damaged or \
+         edited after it was saved",
+        path.display()
+    )]
+    ChecksumMismatch {
+        /// The file.
+        path: PathBuf,
+        /// The checksum written in the file.
+        stored: String,
+        /// The checksum of the contents as read.
+        computed: String,
+    },
     /// A model file is not a valid model of this format and version.
-    #[error("{path}: {reason}")]
+    #[error("{}: {reason}", path.display())]
     ModelFile {
         /// The file.
         path: PathBuf,

@@ -8,6 +8,7 @@ mod integration;
 mod linalg;
 mod model_file;
 mod rollout;
+mod stability;
 mod tape_flow;
 mod train;
 
@@ -18,6 +19,7 @@ pub use flow::{Flow, FlowJacobian, FlowWorkspace};
 pub use integration::Integration;
 pub use model_file::{MODEL_FORMAT, MODEL_VERSION, Normalization, SavedModel, write_atomically};
 pub use rollout::{Rollout, RolloutConfig, TimeStepper};
+pub use stability::{PathCheck, PathOutcome, check_paths, error_chain};
 pub use train::{
     DemoSpan, LrSchedule, Minibatch, Monitor, Progress, TerminationReason, TrainConfig,
     TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_error,

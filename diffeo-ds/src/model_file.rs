@@ -1,5 +1,22 @@
 //! The model file: architecture, parameters, solver settings, latent gain, target and the data
-//! normalisation in one versioned JSON document, written atomically.
+//! normalisation in one versioned JSON document, written atomically, with a checksum.
+//!
+//! **Checksum.** Version 2 stores `"checksum": "fnv1a64:<16 hex digits>"`, the 64-bit FNV-1a
+//! hash of the model's canonical form: the file's content without the checksum, serialised as
+//! compact JSON (every `f64` in its shortest round-trip form, so equal numbers give equal bytes).
+//! [`SavedModel::load`] parses the file, recomputes the hash and refuses a mismatch with
+//! [`DsError::ChecksumMismatch`]: a changed digit anywhere in the parameters, the target, the
+//! gain, the solver settings or the normalisation is an error, not a different model. Edits that
+//! do not change any value (white space, `1e-3` written `1E-3`) load the identical model.
+//! FNV-1a changes its state bijectively with every byte, so two canonical forms of equal length
+//! that differ in one byte always hash differently; other changes collide with probability
+//! about 2⁻⁶⁴. It protects against damage, not against a deliberate forgery.
+//!
+//! **Version 1** files (written before the checksum existed) are refused by [`SavedModel::load`]
+//! with a message saying so: their numbers cannot be verified, and loading them silently is
+//! exactly what the checksum is for. The explicit path is [`SavedModel::load_unverified_v1`]
+//! (CLI: `odemorph upgrade-model --model FILE`), which reads one and lets it be saved again as
+//! version 2.
 
 use std::fs;
 use std::io::Write;
@@ -14,8 +31,11 @@ use crate::{DsError, Integration};
 
 /// The format tag written into every model file.
 pub const MODEL_FORMAT: &str = "odemorph-diffeo-ds";
-/// The current model file version.
-pub const MODEL_VERSION: u32 = 1;
+/// The current model file version (2: with a checksum).
+pub const MODEL_VERSION: u32 = 2;
+
+/// The prefix of the checksum field's value.
+const CHECKSUM_PREFIX: &str = "fnv1a64:";
 
 /// How normalised model coordinates map back to task units: x_task = scale · x_model + offset.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -37,7 +57,16 @@ pub struct SavedModel {
     pub normalization: Option<Normalization>,
 }
 
-#[derive(Serialize, Deserialize)]
+/// What [`SavedModel::read`] checks besides the contents.
+#[derive(Clone, Copy)]
+enum Verify {
+    /// Version 2: the checksum must be present and match.
+    Checksum,
+    /// Version 1: no checksum to check (the explicit legacy path).
+    LegacyV1,
+}
+
+#[derive(Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ModelFile {
     format: String,
@@ -50,6 +79,30 @@ struct ModelFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pin: Option<Vec<f64>>,
     normalization: Option<Normalization>,
+    /// `fnv1a64:` and the hash of the canonical form (absent in version 1 and while hashing).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    checksum: Option<String>,
+}
+
+/// 64-bit FNV-1a (Fowler, Noll, Vo) of `bytes`.
+fn fnv1a64(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xCBF2_9CE4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01B3);
+    }
+    h
+}
+
+impl ModelFile {
+    /// The checksum field's value for this content (the checksum field itself left out).
+    fn checksum(&self) -> Result<String, serde_json::Error> {
+        let canonical = serde_json::to_vec(&ModelFile {
+            checksum: None,
+            ..self.clone()
+        })?;
+        Ok(format!("{CHECKSUM_PREFIX}{:016x}", fnv1a64(&canonical)))
+    }
 }
 
 impl SavedModel {
@@ -59,7 +112,11 @@ impl SavedModel {
     /// # Errors
     /// [`DsError::Io`] if the file cannot be written.
     pub fn save(&self, path: &Path) -> Result<(), DsError> {
-        let file = ModelFile {
+        let cannot = |e: serde_json::Error| DsError::ModelFile {
+            path: path.to_path_buf(),
+            reason: format!("cannot serialise: {e}"),
+        };
+        let mut file = ModelFile {
             format: MODEL_FORMAT.to_string(),
             version: MODEL_VERSION,
             network: self.ds.flow().field().clone(),
@@ -68,21 +125,36 @@ impl SavedModel {
             target: self.ds.target().to_vec(),
             pin: self.ds.flow().pin().map(<[f64]>::to_vec),
             normalization: self.normalization.clone(),
+            checksum: None,
         };
-        let json = serde_json::to_vec_pretty(&file).map_err(|e| DsError::ModelFile {
-            path: path.to_path_buf(),
-            reason: format!("cannot serialise: {e}"),
-        })?;
+        file.checksum = Some(file.checksum().map_err(cannot)?);
+        let json = serde_json::to_vec_pretty(&file).map_err(cannot)?;
         write_atomically(path, &json)
     }
 
-    /// Reads and validates a model file.
+    /// Reads a model file, verifies its checksum and validates it.
     ///
     /// # Errors
-    /// [`DsError::Io`] if unreadable; [`DsError::ModelFile`] for another format or version,
-    /// corrupt or truncated JSON, or inconsistent contents (dimensions, non-finite values,
-    /// a gain that is not positive definite).
+    /// [`DsError::Io`] if unreadable; [`DsError::ChecksumMismatch`] if the numbers are not the
+    /// ones that were saved; [`DsError::ModelFile`] for another format or version (including
+    /// version 1, which has no checksum: see [`SavedModel::load_unverified_v1`]), corrupt or
+    /// truncated JSON, a missing checksum, or inconsistent contents (dimensions, non-finite
+    /// values, a gain that is not positive definite).
     pub fn load(path: &Path) -> Result<Self, DsError> {
+        Self::read(path, Verify::Checksum)
+    }
+
+    /// Reads a version-1 model file, which has no checksum, so its numbers cannot be verified
+    /// (every other check of [`SavedModel::load`] applies). The explicit way to bring an old
+    /// model forward: load it with this, check it, and [`SavedModel::save`] it as version 2.
+    ///
+    /// # Errors
+    /// As [`SavedModel::load`]; a file of another version is refused.
+    pub fn load_unverified_v1(path: &Path) -> Result<Self, DsError> {
+        Self::read(path, Verify::LegacyV1)
+    }
+
+    fn read(path: &Path, verify: Verify) -> Result<Self, DsError> {
         let bytes = fs::read(path).map_err(|source| DsError::Io {
             path: path.to_path_buf(),
             source,
@@ -101,9 +173,23 @@ impl SavedModel {
                 )));
             }
         }
-        match value.get("version").and_then(|v| v.as_u64()) {
-            Some(v) if v == u64::from(MODEL_VERSION) => {}
-            other => {
+        let version = value.get("version").and_then(|v| v.as_u64());
+        match (version, verify) {
+            (Some(2), Verify::Checksum) | (Some(1), Verify::LegacyV1) => {}
+            (Some(1), Verify::Checksum) => {
+                return Err(bad(
+                    "model file version 1 has no checksum, so its parameters cannot be verified; \
+                     re-save it as version 2 with `odemorph upgrade-model --model FILE` \
+                     (SavedModel::load_unverified_v1), or train it again"
+                        .into(),
+                ));
+            }
+            (other, Verify::LegacyV1) => {
+                return Err(bad(format!(
+                    "load_unverified_v1 reads version 1 only; this file is version {other:?}"
+                )));
+            }
+            (other, Verify::Checksum) => {
                 return Err(bad(format!(
                     "model file version {other:?} is not supported; this build reads version {MODEL_VERSION}"
                 )));
@@ -111,6 +197,27 @@ impl SavedModel {
         }
         let file: ModelFile =
             serde_json::from_value(value).map_err(|e| bad(format!("invalid contents: {e}")))?;
+        match (verify, &file.checksum) {
+            (Verify::LegacyV1, None) => {}
+            (Verify::LegacyV1, Some(_)) => {
+                return Err(bad("a version-1 file has no checksum field".into()));
+            }
+            (Verify::Checksum, None) => {
+                return Err(bad("the checksum field is missing".into()));
+            }
+            (Verify::Checksum, Some(stored)) => {
+                let computed = file
+                    .checksum()
+                    .map_err(|e| bad(format!("cannot serialise: {e}")))?;
+                if *stored != computed {
+                    return Err(DsError::ChecksumMismatch {
+                        path: path.to_path_buf(),
+                        stored: stored.clone(),
+                        computed,
+                    });
+                }
+            }
+        }
         let latent = LatentDynamics::new(file.latent.dim(), file.latent.gain().to_vec())
             .map_err(|e| bad(e.to_string()))?;
         let flow = match file.pin {

@@ -90,7 +90,7 @@ impl TimeStepper {
 }
 
 impl RolloutConfig {
-    fn check(&self) -> Result<(), DsError> {
+    pub(crate) fn check(&self) -> Result<(), DsError> {
         if self.dt.is_finite() && self.dt > 0.0 {
             Ok(())
         } else {

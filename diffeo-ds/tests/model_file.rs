@@ -1,11 +1,183 @@
 //! Model files: round trip, atomic writes, and typed errors for bad files.
 
 use diffeo_ds::{DsError, JacobianMode, Normalization, SavedModel};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 use crate::common::random_ds;
 
+/// The file's text without its `"checksum": ...` line (and the comma before it).
+fn without_checksum(text: &str) -> String {
+    let at = text.find(",\n  \"checksum\"").expect("a checksum line");
+    let end = at + 2 + text[at + 2..].find('\n').expect("line end");
+    format!("{}{}", &text[..at], &text[end..])
+}
+
+/// Every number of the two models is the same bit pattern, and f agrees bit for bit.
+fn assert_bit_identical(a: &SavedModel, b: &SavedModel, what: &str) {
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let (fa, fb) = (a.ds.flow(), b.ds.flow());
+    assert_eq!(
+        bits(fa.field().params()),
+        bits(fb.field().params()),
+        "{what}"
+    );
+    assert_eq!(fa.field().spec(), fb.field().spec(), "{what}");
+    assert_eq!(fa.integration(), fb.integration(), "{what}");
+    assert_eq!(fa.pin().map(bits), fb.pin().map(bits), "{what}");
+    assert_eq!(bits(a.ds.target()), bits(b.ds.target()), "{what}");
+    assert_eq!(
+        bits(a.ds.latent().gain()),
+        bits(b.ds.latent().gain()),
+        "{what}"
+    );
+    assert_eq!(a.normalization, b.normalization, "{what}");
+    for x in [[0.3, 0.1], [-0.4, 0.2]] {
+        let (va, vb) = (
+            a.ds.velocity(&x, JacobianMode::Tangent).unwrap(),
+            b.ds.velocity(&x, JacobianMode::Tangent).unwrap(),
+        );
+        assert_eq!(bits(&va), bits(&vb), "{what}");
+    }
+}
+
+/// 1 000 single-byte corruptions of a saved model, one at a time: each load is a typed error
+/// or the very same model, never a panic or a silently different model. Most flips hit the
+/// digits of a parameter, where the checksum is what catches them.
+#[test]
+fn every_flipped_byte_is_an_error_or_the_same_model() {
+    let model = SavedModel {
+        ds: random_ds(2, 9, 10, vec![0.05, -0.02]),
+        normalization: Some(Normalization {
+            scale: 97.2,
+            offset: vec![1.0, -2.0],
+            unit: "mm".into(),
+        }),
+    };
+    let d = sub("flips");
+    let good = d.join("flip-original.json");
+    model.save(&good).unwrap();
+    let original = SavedModel::load(&good).unwrap();
+    assert_bit_identical(&model, &original, "round trip");
+    let bytes = std::fs::read(&good).unwrap();
+    let path = d.join("flip.json");
+    let mut rng = ChaCha8Rng::seed_from_u64(14);
+    let (mut errors, mut same, mut mismatches) = (0, 0, 0);
+    for k in 0..1000 {
+        let at = rng.random_range(0..bytes.len());
+        let mut damaged = bytes.clone();
+        damaged[at] ^= rng.random_range(1..=255u8);
+        std::fs::write(&path, &damaged).unwrap();
+        match SavedModel::load(&path) {
+            Ok(m) => {
+                assert_bit_identical(&original, &m, &format!("flip {k} at byte {at}"));
+                same += 1;
+            }
+            Err(e) => {
+                if let DsError::ChecksumMismatch { path: p, .. } = &e {
+                    assert_eq!(p, &path);
+                    assert!(e.to_string().contains("flip.json"), "{e}");
+                    mismatches += 1;
+                }
+                errors += 1;
+            }
+        }
+    }
+    assert_eq!(errors + same, 1000);
+    eprintln!(
+        "1000 byte flips: {errors} typed errors ({mismatches} checksum mismatches), {same} identical models"
+    );
+    assert!(mismatches > 0, "no flip reached the checksum");
+    // Most flips above break the JSON. Changing one digit into another keeps it valid far more
+    // often; nearly all such changes alter a number and must be caught by the checksum (a
+    // 17th significant digit may change without changing the double: the same model).
+    let digits: Vec<usize> = (0..bytes.len())
+        .filter(|&i| bytes[i].is_ascii_digit())
+        .collect();
+    let (mut mismatches, mut same) = (0, 0);
+    for k in 0..1000 {
+        let at = digits[rng.random_range(0..digits.len())];
+        let mut damaged = bytes.clone();
+        damaged[at] = b'0' + (damaged[at] - b'0' + rng.random_range(1..10u8)) % 10;
+        std::fs::write(&path, &damaged).unwrap();
+        match SavedModel::load(&path) {
+            Ok(m) => {
+                assert_bit_identical(&original, &m, &format!("digit {k} at byte {at}"));
+                same += 1;
+            }
+            Err(DsError::ChecksumMismatch { .. }) => mismatches += 1,
+            Err(_) => {}
+        }
+    }
+    eprintln!("1000 digit changes: {mismatches} checksum mismatches, {same} identical models");
+    assert!(mismatches > 900, "{mismatches} checksum mismatches");
+}
+
+/// A version-1 file (no checksum) is refused with the way forward in the message; the
+/// explicit legacy path reads it, and saving writes version 2.
+#[test]
+fn version_one_files_need_the_explicit_path() {
+    let model = SavedModel {
+        ds: random_ds(2, 4, 10, vec![0.0, 0.1]),
+        normalization: None,
+    };
+    let d = sub("v1");
+    let v2 = d.join("v2.json");
+    model.save(&v2).unwrap();
+    let text = std::fs::read_to_string(&v2).unwrap();
+    let v1_text = without_checksum(&text).replacen("\"version\": 2", "\"version\": 1", 1);
+    let v1 = d.join("v1.json");
+    std::fs::write(&v1, &v1_text).unwrap();
+    match SavedModel::load(&v1) {
+        Err(DsError::ModelFile { reason, .. }) => {
+            assert!(reason.contains("version 1 has no checksum"), "{reason}");
+            assert!(reason.contains("upgrade-model"), "{reason}");
+        }
+        other => panic!("expected a model-file error, got {other:?}"),
+    }
+    let legacy = SavedModel::load_unverified_v1(&v1).unwrap();
+    assert_bit_identical(&model, &legacy, "legacy load");
+    assert!(SavedModel::load_unverified_v1(&v2).is_err());
+    legacy.save(&v1).unwrap();
+    assert_bit_identical(&model, &SavedModel::load(&v1).unwrap(), "upgraded");
+}
+
+/// A changed digit that keeps the JSON valid is a checksum mismatch naming the file.
+#[test]
+fn a_changed_digit_is_a_checksum_mismatch() {
+    let model = SavedModel {
+        ds: random_ds(2, 2, 10, vec![0.0, 0.0]),
+        normalization: None,
+    };
+    let d = sub("digit");
+    let p = d.join("digit.json");
+    model.save(&p).unwrap();
+    let text = std::fs::read_to_string(&p).unwrap();
+    // The first parameter's last digit, changed.
+    let at = text.find("\"params\": [").unwrap();
+    let end = at + text[at..].find(",\n").unwrap();
+    let last = text.as_bytes()[end - 1];
+    let changed = if last == b'1' { '2' } else { '1' };
+    let edited = format!("{}{changed}{}", &text[..end - 1], &text[end..]);
+    std::fs::write(&p, edited).unwrap();
+    match SavedModel::load(&p) {
+        Err(e @ DsError::ChecksumMismatch { .. }) => {
+            assert!(e.to_string().contains("digit.json"), "{e}")
+        }
+        other => panic!("expected a checksum mismatch, got {other:?}"),
+    }
+}
+
 fn dir() -> std::path::PathBuf {
-    let d = std::env::temp_dir().join(format!("diffeo-ds-test-{}", std::process::id()));
+    sub("")
+}
+
+/// A scratch directory of its own per test (the round-trip test checks its directory for
+/// temporary files, which other tests' saves create for a moment).
+fn sub(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir()
+        .join(format!("diffeo-ds-test-{}", std::process::id()))
+        .join(name);
     std::fs::create_dir_all(&d).unwrap();
     d
 }
@@ -45,7 +217,7 @@ fn save_load_round_trip_reproduces_f_bit_for_bit() {
 
 #[test]
 fn bad_files_are_typed_errors() {
-    let d = dir();
+    let d = sub("bad");
     let model = SavedModel {
         ds: random_ds(2, 2, 10, vec![0.0, 0.0]),
         normalization: None,
@@ -68,7 +240,7 @@ fn bad_files_are_typed_errors() {
         ),
         (
             "version",
-            text.replacen("\"version\": 1", "\"version\": 99", 1),
+            text.replacen("\"version\": 2", "\"version\": 99", 1),
             "version",
         ),
         (
@@ -77,9 +249,9 @@ fn bad_files_are_typed_errors() {
             "format",
         ),
         (
-            "gain",
-            text.replacen("\"gain\": [\n      1.0", "\"gain\": [\n      -1.0", 1),
-            "positive definite",
+            "no checksum",
+            without_checksum(&text),
+            "checksum field is missing",
         ),
     ];
     for (name, contents, needle) in cases {

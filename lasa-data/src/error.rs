@@ -11,11 +11,12 @@ use crate::shape::ParseShapeError;
 #[non_exhaustive]
 pub enum LasaError {
     /// The file could not be read (missing, unreadable, …).
-    #[error("cannot read {}: {source}", path.display())]
+    #[error("cannot read {}", path.display())]
     Io {
         /// The file that was being read.
         path: PathBuf,
-        /// The underlying I/O error.
+        /// The underlying I/O error (the [`source`](std::error::Error::source), not repeated
+        /// in the message).
         #[source]
         source: std::io::Error,
     },

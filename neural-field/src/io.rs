@@ -15,11 +15,12 @@ pub const FORMAT_NAME: &str = "neural-field/network";
 #[non_exhaustive]
 pub enum SaveError {
     /// Reading or writing the file failed.
-    #[error("I/O error on {path}: {source}")]
+    #[error("I/O error on {}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The cause.
+        /// The cause (the [`source`](std::error::Error::source), not repeated in the message).
+        #[source]
         source: std::io::Error,
     },
     /// The file is not valid JSON of the expected shape (truncated or corrupt).

@@ -452,7 +452,7 @@ pub enum Method {
     Heun2,
     /// `heun3`: Heun's third-order method.
     Heun3,
-    /// `rk4`: Kutta's 3/8 rule, order 4 (torchdiffeq's `rk4`).
+    /// `rk4` (alias `rk4-38`): Kutta's 3/8 rule, order 4 (torchdiffeq's `rk4`).
     Rk4,
     /// `rk4-classic`: the classic RK4.
     Rk4Classic,
@@ -530,9 +530,23 @@ impl Method {
         )
     }
 
-    /// All valid names, comma separated (for error messages).
+    /// Other accepted spellings: `rk4-38` names Kutta's 3/8 rule unambiguously (torchdiffeq's
+    /// `rk4` is that rule, not the classic RK4).
+    pub fn aliases(self) -> &'static [&'static str] {
+        match self {
+            Method::Rk4 => &["rk4-38"],
+            _ => &[],
+        }
+    }
+
+    /// All valid names, comma separated (for error messages); aliases in parentheses.
     pub fn valid_names() -> String {
-        Method::ALL.map(Method::name).join(", ")
+        Method::ALL
+            .map(|m| match m.aliases() {
+                [] => m.name().to_string(),
+                a => format!("{} (or {})", m.name(), a.join(", ")),
+            })
+            .join(", ")
     }
 }
 
@@ -553,12 +567,19 @@ pub struct UnknownMethod {
 impl FromStr for Method {
     type Err = UnknownMethod;
 
-    /// Parses the torchdiffeq spelling (`rk4_classic`/`adaptive_heun` with underscores too).
+    /// Parses the torchdiffeq spelling (`rk4_classic`/`adaptive_heun` with underscores too)
+    /// or an alias (`rk4-38`).
+    ///
+    /// ```
+    /// use ode_solvers::Method;
+    /// assert_eq!("rk4-38".parse::<Method>(), Ok(Method::Rk4));
+    /// assert_eq!("RK4_classic".parse::<Method>(), Ok(Method::Rk4Classic));
+    /// ```
     fn from_str(s: &str) -> Result<Self, Self::Err> {
         let norm = s.trim().to_ascii_lowercase().replace('_', "-");
         Method::ALL
             .into_iter()
-            .find(|m| m.name() == norm)
+            .find(|m| m.name() == norm || m.aliases().contains(&norm.as_str()))
             .ok_or_else(|| UnknownMethod {
                 name: s.to_string(),
             })

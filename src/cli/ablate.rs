@@ -9,7 +9,9 @@ use clap::{Args, ValueEnum};
 use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{Flow, Integration, JacobianMode, SavedModel};
+use odemorph::csv_table::CsvTable;
 use odemorph::plot::{self, BoxGroup, Figure, LabelledPoint};
+use odemorph::rng::SplitMix64;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -46,10 +48,10 @@ pub struct AblateArgs {
     #[arg(long, default_value_t = 10)]
     steps: usize,
     /// Relative tolerance of the adaptive solvers.
-    #[arg(long, default_value_t = 1e-6)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1e-6)]
     rtol: f64,
     /// Absolute tolerance of the adaptive solvers.
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1e-8)]
     atol: f64,
     /// Seed of the random field and points.
     #[arg(long, default_value_t = 0)]
@@ -59,19 +61,10 @@ pub struct AblateArgs {
     out: Option<PathBuf>,
 }
 
-/// SplitMix64: a tiny deterministic generator for the query points.
+/// `n` query points uniform in [−0.5, 0.5)², from a SplitMix64 stream of `seed`.
 fn points(n: usize, seed: u64) -> Vec<f64> {
-    let mut s = seed ^ 0x9E37_79B9_7F4A_7C15;
-    (0..2 * n)
-        .map(|_| {
-            s = s.wrapping_add(0x9E37_79B9_7F4A_7C15);
-            let mut z = s;
-            z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-            z ^= z >> 31;
-            (z >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        })
-        .collect()
+    let mut rng = SplitMix64::new(seed ^ odemorph::rng::GOLDEN);
+    (0..2 * n).map(|_| rng.unit() - 0.5).collect()
 }
 
 fn random_net(arch: Architecture, seed: u64) -> Result<Network> {
@@ -317,8 +310,14 @@ pub fn run(args: &AblateArgs) -> Result<()> {
 }
 
 fn write_rows(out: &std::path::Path, field: &str, n: usize, rows: &[Row]) -> Result<()> {
-    let mut csv =
-        String::from("name,setting,mean_error,max_error,seconds_per_point,seconds_per_f\n");
+    let mut csv = CsvTable::new(&[
+        "name",
+        "setting",
+        "mean_error",
+        "max_error",
+        "seconds_per_point",
+        "seconds_per_f",
+    ]);
     let mut md = format!(
         "{field}; {n} random points in [-0.5, 0.5]².\n\n| name | setting | mean ‖φ⁻¹(φ(x)) − x‖ | max | time / point (round trip) | f(x) time / point |\n|---|---|---|---|---|---|\n"
     );
@@ -327,10 +326,14 @@ fn write_rows(out: &std::path::Path, field: &str, n: usize, rows: &[Row]) -> Res
             .seconds_per_f
             .map(|s| format!("{s:e}"))
             .unwrap_or_default();
-        csv.push_str(&format!(
-            "{},{},{:e},{:e},{:e},{f}\n",
-            r.name, r.setting, r.mean_error, r.max_error, r.seconds_per_point
-        ));
+        csv.push(vec![
+            r.name.clone(),
+            r.setting.clone(),
+            format!("{:e}", r.mean_error),
+            format!("{:e}", r.max_error),
+            format!("{:e}", r.seconds_per_point),
+            f,
+        ]);
         let fm = r
             .seconds_per_f
             .map(|s| format!("{:.1} µs", s * 1e6))
@@ -344,7 +347,7 @@ fn write_rows(out: &std::path::Path, field: &str, n: usize, rows: &[Row]) -> Res
             r.seconds_per_point * 1e6
         ));
     }
-    diffeo_ds::write_atomically(&out.join("table.csv"), csv.as_bytes())?;
+    csv.write(&out.join("table.csv"))?;
     diffeo_ds::write_atomically(&out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(
         &out.join("results.json"),
@@ -518,16 +521,26 @@ fn jacobian_ablation(flow: &Flow, xs: &[f64], out: &std::path::Path, field: &str
         t_var * 1e6,
         t_auto * 1e6
     );
-    let mut csv = String::from("quantity,value\n");
+    let mut csv = CsvTable::new(&["quantity", "value"]);
     for (name, s) in &r.seconds_per_f {
         md.push_str(&format!("| f(x), {name} mode | {:.1} µs |\n", s * 1e6));
-        csv.push_str(&format!("seconds_per_f_{name},{s:e}\n"));
+        csv.push(vec![format!("seconds_per_f_{name}"), format!("{s:e}")]);
     }
-    csv.push_str(&format!(
-        "eigenvalue_rel_error_mean,{:e}\neigenvalue_rel_error_max,{:e}\neigenvector_discrepancy_mean,{:e}\neigenvector_discrepancy_max,{:e}\nmatrix_rel_error_max,{:e}\nseconds_variational_jacobian,{t_var:e}\nseconds_autograd_jacobian,{t_auto:e}\n",
-        r.eigenvalue_rel_error_mean, r.eigenvalue_rel_error_max, r.eigenvector_discrepancy_mean, r.eigenvector_discrepancy_max, r.matrix_rel_error_max
-    ));
-    diffeo_ds::write_atomically(&out.join("table.csv"), csv.as_bytes())?;
+    for (name, value) in [
+        ("eigenvalue_rel_error_mean", r.eigenvalue_rel_error_mean),
+        ("eigenvalue_rel_error_max", r.eigenvalue_rel_error_max),
+        (
+            "eigenvector_discrepancy_mean",
+            r.eigenvector_discrepancy_mean,
+        ),
+        ("eigenvector_discrepancy_max", r.eigenvector_discrepancy_max),
+        ("matrix_rel_error_max", r.matrix_rel_error_max),
+        ("seconds_variational_jacobian", t_var),
+        ("seconds_autograd_jacobian", t_auto),
+    ] {
+        csv.push(vec![name.into(), format!("{value:e}")]);
+    }
+    csv.write(&out.join("table.csv"))?;
     diffeo_ds::write_atomically(&out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(
         &out.join("results.json"),

@@ -12,6 +12,7 @@ use baselines::{DmpConfig, DmpScaling, SdsEfConfig};
 use clap::Args;
 use lasa_data::Shape;
 use odemorph::compare::{self, BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol};
+use odemorph::csv_table::CsvTable;
 use odemorph::pipeline::{self, DemoMetrics};
 use odemorph::plot::{self, BoxGroup, Figure};
 use odemorph::progress;
@@ -47,7 +48,7 @@ pub struct BenchArgs {
     sdsef_epochs: usize,
     /// SDS-EF: Adam learning rate (the release's is 1e-4 over 5000 steps; 1e-3 suits the
     /// shorter default schedule, see the README).
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 1e-3)]
     sdsef_lr: f64,
     /// SDS-EF: evenly spaced training pairs per demonstration (the release's density ≈ 250).
     #[arg(long, default_value_t = 250)]
@@ -221,11 +222,12 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                     let eval = protocol.split(&bench.data)?.1;
                     let demos: Vec<Vec<[f64; 2]>> =
                         eval.demos.iter().map(|d| d.pos.clone()).collect();
-                    diffeo_ds::write_atomically(
-                        &dir.join(format!("{}-{}-seed{seed}.csv", trial.shape, method.name())),
-                        pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros)
-                            .as_bytes(),
-                    )?;
+                    pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros)
+                        .write(&dir.join(format!(
+                            "{}-{}-seed{seed}.csv",
+                            trial.shape,
+                            method.name()
+                        )))?;
                     diffeo_ds::write_atomically(
                         &saved,
                         serde_json::to_string_pretty(&trial)?.as_bytes(),
@@ -321,28 +323,37 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
 
-    let mut csv = String::from(
-        "protocol,method,shape,seed,demo,mse,sea,dtw,endpoint_error,fit_seconds,final_loss\n",
-    );
+    let mut csv = CsvTable::new(&[
+        "protocol",
+        "method",
+        "shape",
+        "seed",
+        "demo",
+        "mse",
+        "sea",
+        "dtw",
+        "endpoint_error",
+        "fit_seconds",
+        "final_loss",
+    ]);
     for t in &trials {
         for (&k, m) in t.run.eval_demos.iter().zip(&t.run.per_demo) {
-            let _ = writeln!(
-                csv,
-                "{},{},{},{},{k},{:e},{:e},{:e},{:e},{:.3},{}",
-                t.protocol.name(),
-                t.method.name(),
-                t.shape,
-                t.seed,
-                m.mse,
-                m.sea,
-                m.dtw,
-                m.endpoint_error,
-                t.run.fit_seconds,
-                t.run.final_loss.map_or(String::new(), |l| format!("{l:e}"))
-            );
+            csv.push(vec![
+                t.protocol.name().into(),
+                t.method.name().into(),
+                t.shape.clone(),
+                t.seed.to_string(),
+                k.to_string(),
+                format!("{:e}", m.mse),
+                format!("{:e}", m.sea),
+                format!("{:e}", m.dtw),
+                format!("{:e}", m.endpoint_error),
+                format!("{:.3}", t.run.fit_seconds),
+                t.run.final_loss.map_or(String::new(), |l| format!("{l:e}")),
+            ]);
         }
     }
-    diffeo_ds::write_atomically(&args.out.join("per_demo.csv"), csv.as_bytes())?;
+    csv.write(&args.out.join("per_demo.csv"))?;
     diffeo_ds::write_atomically(&args.out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(
         &args.out.join("trials.json"),

@@ -18,8 +18,9 @@ use serde::Serialize;
 /// Arguments of `odemorph ode`.
 #[derive(Debug, Args)]
 pub struct OdeArgs {
-    /// Method: euler, midpoint, heun2, heun3, rk4 (3/8 rule), rk4-classic, adaptive-heun,
-    /// fehlberg2, bosh3, dopri5, dopri8.
+    /// Method: euler, midpoint, heun2, heun3, rk4 (Kutta's 3/8 rule, as torchdiffeq's `rk4`;
+    /// alias rk4-38), rk4-classic (the classic RK4), adaptive-heun, fehlberg2, bosh3, dopri5,
+    /// dopri8.
     #[arg(long)]
     method: String,
     /// Problem: linear, exponential, arenstorf, lorenz, vanderpol, brusselator, kepler.

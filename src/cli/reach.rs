@@ -1,7 +1,9 @@
 //! `odemorph reach`: learn a 3-D Cartesian DS from one demonstration (CSV `t,x,y,z`, metres,
 //! ending at the target) and run it on a kinematically simulated Franka Panda at 1 kHz:
 //! ẋ = f(x) clipped to a speed limit, mapped to q̇ by damped-least-squares velocity IK with the
-//! hand orientation held, q integrated and checked against the joint limits.
+//! hand orientation held, each command rate-limited to the Panda's joint velocity, acceleration
+//! and jerk limits (as libfranka requires of a commanded trajectory), q integrated and checked
+//! against the joint limits.
 //!
 //! Three scenarios (the paper's): reproduce from the demonstration's start, converge from new
 //! starts, recover from mid-motion pushes; `--trials` each.
@@ -18,6 +20,7 @@ use franka_kin::{
 use nalgebra::{Translation3, Vector3};
 use odemorph::plot::{self, Figure};
 use odemorph::progress::{self, Bar};
+use odemorph::rng::SplitMix64;
 use odemorph::settings::TrainFlags;
 use plotters::coord::Shift;
 use plotters::prelude::*;
@@ -35,10 +38,10 @@ pub struct ReachArgs {
     #[arg(long, default_value_t = 10)]
     trials: usize,
     /// Simulated seconds per trial.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 10.0)]
     duration: f64,
     /// Cartesian speed limit applied to f(x) (m/s).
-    #[arg(long, default_value_t = 0.5)]
+    #[arg(long, allow_negative_numbers = true, default_value_t = 0.5)]
     max_speed: f64,
     /// Output directory.
     #[arg(long, default_value = "runs/reach")]
@@ -46,6 +49,10 @@ pub struct ReachArgs {
     #[command(flatten)]
     flags: TrainFlags,
 }
+
+/// Fraction of the Panda's q̈_max and q⃛_max the 1 kHz rate limiter allows: libfranka rejects a
+/// command that reaches a limit, so the loop keeps a 10 % margin below both.
+const RATE_LIMIT_FRACTION: f64 = 0.9;
 
 /// The bundled example: a 4 s minimum-jerk reach of 0.53 m along a bowed path, from
 /// (0.45, −0.30, 0.50) m to (0.55, 0.15, 0.25) m in the Panda's base frame, sampled at 100 Hz.
@@ -103,6 +110,10 @@ struct TrialResult {
     final_error_m: f64,
     time_to_converge_s: Option<f64>,
     max_joint_speed_ratio: f64,
+    /// max over ticks and joints of |q̈| / q̈_max, q̈ = (q̇ₖ − q̇ₖ₋₁)/dt.
+    max_joint_acceleration_ratio: f64,
+    /// max over ticks and joints of |q⃛| / q⃛_max, q⃛ = (q̈ₖ − q̈ₖ₋₁)/dt.
+    max_joint_jerk_ratio: f64,
     min_joint_limit_margin_rad: f64,
     limits_violated: bool,
     /// Mean over the executed path of the distance to the nearest demonstration sample (m).
@@ -144,7 +155,10 @@ impl Sim<'_> {
             .with_context(|| format!("start {start:?} is not reachable"))?
             .q;
         let lim = *self.arm.limits();
+        // The arm starts at rest: q̇ = q̈ = 0 before the first tick.
         let mut dq_prev = JointVector::zeros();
+        let mut ddq_prev = JointVector::zeros();
+        let (mut max_acc, mut max_jerk) = (0.0_f64, 0.0_f64);
         let mut ws = self.ds.workspace();
         let mut f = [0.0; 3];
         let (mut max_ratio, mut min_margin, mut violated) = (0.0_f64, f64::INFINITY, false);
@@ -189,6 +203,9 @@ impl Sim<'_> {
             let task = Task::hold_orientation(v, &kin.pose, &self.rotation, 5.0);
             let limits = StepLimits {
                 previous_dq: Some(dq_prev),
+                previous_ddq: Some(ddq_prev),
+                acceleration_fraction: RATE_LIMIT_FRACTION,
+                jerk_fraction: RATE_LIMIT_FRACTION,
                 ..StepLimits::new(dt)
             };
             let step = self.arm.velocity_ik_with_jacobian(
@@ -199,7 +216,13 @@ impl Sim<'_> {
                 Some(&limits),
             )?;
             q += step.dq * dt;
+            let ddq = (step.dq - dq_prev) / dt;
+            for i in 0..7 {
+                max_acc = max_acc.max(ddq[i].abs() / lim.ddq_max[i]);
+                max_jerk = max_jerk.max((ddq[i] - ddq_prev[i]).abs() / dt / lim.dddq_max[i]);
+            }
             dq_prev = step.dq;
+            ddq_prev = ddq;
             for i in 0..7 {
                 max_ratio = max_ratio.max(step.dq[i].abs() / lim.dq_max[i]);
                 min_margin = min_margin.min((q[i] - lim.q_min[i]).min(lim.q_max[i] - q[i]));
@@ -215,24 +238,13 @@ impl Sim<'_> {
             final_error_m: err,
             time_to_converge_s: converged_at,
             max_joint_speed_ratio: max_ratio,
+            max_joint_acceleration_ratio: max_acc,
+            max_joint_jerk_ratio: max_jerk,
             min_joint_limit_margin_rad: min_margin,
             limits_violated: violated,
             mean_distance_to_demo_m: 0.0,
             path,
         })
-    }
-}
-
-/// SplitMix64 uniform in [−1, 1].
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
     }
 }
 
@@ -246,6 +258,8 @@ struct Summary {
     all_below_5mm: bool,
     any_limit_violated: bool,
     max_joint_speed_ratio: f64,
+    max_joint_acceleration_ratio: f64,
+    max_joint_jerk_ratio: f64,
     min_joint_limit_margin_rad: f64,
 }
 
@@ -253,6 +267,14 @@ struct Summary {
 pub fn run(args: &ReachArgs) -> Result<()> {
     if args.trials == 0 {
         bail!("--trials must be at least 1");
+    }
+    for (name, value) in [
+        ("--duration", args.duration),
+        ("--max-speed", args.max_speed),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            bail!("{name} must be a finite number > 0, got {value}");
+        }
     }
     let (t, x) = read_demo(&args.demo)?;
     let settings = args.flags.resolve()?;
@@ -340,19 +362,19 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             ..VelocityIkConfig::default()
         },
     };
-    let mut rng = Rng(settings.seed);
+    let mut rng = SplitMix64::new(settings.seed);
     let mut trials = Vec::new();
     for i in 0..args.trials {
         // (1) the demonstration's start (within 1 mm).
-        let s = [0, 1, 2].map(|k| x[0][k] + 1e-3 * rng.next());
+        let s = [0, 1, 2].map(|k| x[0][k] + 1e-3 * rng.symmetric());
         trials.push(sim.run("reproduce", s, None)?);
         // (2) new starts up to 10 cm away from the demonstration's start.
-        let s = [0, 1, 2].map(|k| x[0][k] + 0.1 * rng.next());
+        let s = [0, 1, 2].map(|k| x[0][k] + 0.1 * rng.symmetric());
         trials.push(sim.run("new-start", s, None)?);
         // (3) a push of 3–5 cm in a random direction, 1 s into the motion.
-        let mut d = [rng.next(), rng.next(), rng.next()];
+        let mut d = [rng.symmetric(), rng.symmetric(), rng.symmetric()];
         let norm = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt().max(1e-9);
-        let mag = 0.04 + 0.01 * rng.next();
+        let mag = 0.04 + 0.01 * rng.symmetric();
         d = d.map(|c| c / norm * mag);
         trials.push(sim.run("perturbed", x[0], Some((1.0, d)))?);
         eprintln!("reach: trial {} of {} done", i + 1, args.trials);
@@ -384,6 +406,14 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             .iter()
             .map(|t| t.max_joint_speed_ratio)
             .fold(0.0, f64::max),
+        max_joint_acceleration_ratio: trials
+            .iter()
+            .map(|t| t.max_joint_acceleration_ratio)
+            .fold(0.0, f64::max),
+        max_joint_jerk_ratio: trials
+            .iter()
+            .map(|t| t.max_joint_jerk_ratio)
+            .fold(0.0, f64::max),
         min_joint_limit_margin_rad: trials
             .iter()
             .map(|t| t.min_joint_limit_margin_rad)
@@ -403,12 +433,14 @@ pub fn run(args: &ReachArgs) -> Result<()> {
         },
     )?;
     println!(
-        "{} trials: max final error {:.2} mm, all < 5 mm: {}, limits violated: {}, max |q̇|/q̇_max {:.2}, min limit margin {:.3} rad",
+        "{} trials: max final error {:.2} mm, all < 5 mm: {}, limits violated: {}, max |q̇|/q̇_max {:.2}, max |q̈|/q̈_max {:.3}, max |q⃛|/q⃛_max {:.3}, min limit margin {:.3} rad",
         summary.trials.len(),
         max_err * 1e3,
         summary.all_below_5mm,
         summary.any_limit_violated,
         summary.max_joint_speed_ratio,
+        summary.max_joint_acceleration_ratio,
+        summary.max_joint_jerk_ratio,
         summary.min_joint_limit_margin_rad
     );
     println!("wrote {}", args.out.display());

@@ -99,10 +99,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 pub fn write_outputs(out: &Path, ds: &DiffeoDs, eval: &Evaluation) -> Result<()> {
     let json = serde_json::to_string_pretty(&eval.metrics)?;
     diffeo_ds::write_atomically(&out.join("metrics.json"), json.as_bytes())?;
-    diffeo_ds::write_atomically(
-        &out.join("rollouts.csv"),
-        pipeline::rollouts_csv(eval).as_bytes(),
-    )?;
+    pipeline::rollouts_csv(eval).write(&out.join("rollouts.csv"))?;
     field_figure(ds, eval, &out.join("field"))?;
     Ok(())
 }

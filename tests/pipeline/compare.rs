@@ -323,7 +323,7 @@ fn sdsef_that_blows_up_keeps_its_best_parameters_and_says_so() {
 }
 
 /// Runs `lasa-bench` on Line with tiny settings into `dir`, with `extra` flags.
-fn tiny_bench(dir: &std::path::Path, extra: &[&str]) {
+pub fn tiny_bench(dir: &std::path::Path, extra: &[&str]) {
     let mut args = vec![
         "lasa-bench",
         "--shapes",
@@ -388,4 +388,21 @@ fn resume_reuses_saved_trials_of_the_same_settings_only() {
     // Without --resume everything is recomputed.
     tiny_bench(&dir, &resumable);
     assert_eq!(mse_of(&dir, "ode"), ode);
+}
+
+/// An ODE training stopped by Ctrl-C (the stop flag) is an error, not a finished trial that
+/// `lasa-bench` would save and reuse on `--resume`.
+#[test]
+fn an_interrupted_ode_training_is_not_a_finished_trial() {
+    let bench = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
+    let err = run_method(
+        &bench,
+        MethodKind::Ode,
+        Protocol::Reproduction,
+        0,
+        &tiny(),
+        &|| true,
+    )
+    .unwrap_err();
+    assert!(format!("{err:#}").contains("interrupted"), "{err:#}");
 }

@@ -89,13 +89,13 @@ fn unwritable_output_directory() {
 fn model_from_another_version() {
     let dir = scratch("version");
     let text = std::fs::read_to_string(trained().join("model.json")).unwrap();
-    let bumped = text.replacen("\"version\": 1", "\"version\": 99", 1);
+    let bumped = text.replacen("\"version\": 2", "\"version\": 99", 1);
     assert_ne!(text, bumped);
     let path = dir.join("model.json");
     std::fs::write(&path, bumped).unwrap();
     fails_with(
         &["eval", "--model", path.to_str().unwrap()],
-        &["version", "99", "not supported", "reads version 1"],
+        &["version", "99", "not supported", "reads version 2"],
     );
     std::fs::write(&path, "{ truncated").unwrap();
     fails_with(
@@ -104,7 +104,72 @@ fn model_from_another_version() {
     );
     fails_with(
         &["eval", "--model", "/nonexistent/model.json"],
-        &["/nonexistent/model.json"],
+        &["/nonexistent/model.json", "(os error 2)"],
+    );
+    // The OS error is the error's source, printed once in the chain, not also in its message.
+    let out = run(&["eval", "--model", "/nonexistent/model.json"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("os error 2").count(), 1, "{err}");
+    // A changed digit is a checksum mismatch naming the file.
+    let text = std::fs::read_to_string(trained().join("model.json")).unwrap();
+    let at = text.find("\"params\": [").unwrap();
+    let end = at + text[at..].find(",\n").unwrap();
+    let digit = if text.as_bytes()[end - 1] == b'3' {
+        "4"
+    } else {
+        "3"
+    };
+    std::fs::write(
+        &path,
+        format!("{}{digit}{}", &text[..end - 1], &text[end..]),
+    )
+    .unwrap();
+    fails_with(
+        &["eval", "--model", path.to_str().unwrap()],
+        &["model.json", "checksum mismatch"],
+    );
+}
+
+/// A version-1 file (no checksum) is refused with the way forward; `upgrade-model` re-saves
+/// it with a checksum, after which it loads as the same model.
+#[test]
+fn version_one_models_are_upgraded_explicitly() {
+    let dir = scratch("upgrade");
+    let text = std::fs::read_to_string(trained().join("model.json")).unwrap();
+    let at = text.find(",\n  \"checksum\"").unwrap();
+    let end = at + 2 + text[at + 2..].find('\n').unwrap();
+    let v1 =
+        format!("{}{}", &text[..at], &text[end..]).replacen("\"version\": 2", "\"version\": 1", 1);
+    let path = dir.join("old.json");
+    std::fs::write(&path, v1).unwrap();
+    let p = path.to_str().unwrap();
+    fails_with(
+        &["eval", "--model", p],
+        &["version 1 has no checksum", "upgrade-model"],
+    );
+    let out = run(&["upgrade-model", "--model", p]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text);
+}
+
+/// Negative numbers reach the settings' validation, which says what is allowed.
+#[test]
+fn negative_numbers_reach_validation() {
+    fails_with(
+        &["train", "--shape", "Sshape", "--lr", "-1"],
+        &["learning_rate (--lr) must be a finite number > 0", "got -1"],
+    );
+    fails_with(
+        &["train", "--shape", "Sshape", "--grad-clip", "-0.5"],
+        &["grad_clip must be ≥ 0"],
+    );
+    fails_with(
+        &["reach", "--max-speed", "-1"],
+        &["--max-speed must be a finite number > 0"],
     );
 }
 

@@ -96,7 +96,16 @@ fn bad_joint_vectors_fail_cleanly() {
     for (args, needle) in [
         (vec!["fk", "--q", "0,0,0"], "needs 7 numbers"),
         (vec!["fk", "--q", "0,0,nan,0,0,0,0"], "non-finite"),
-        (vec!["ik", "--position", "0.3,0,0.5", "--initial", "0,0,0,0,0,0,0"], "outside its limits"),
+        (
+            vec![
+                "ik",
+                "--position",
+                "0.3,0,0.5",
+                "--initial",
+                "0,0,0,0,0,0,0",
+            ],
+            "outside its limits",
+        ),
         (vec!["ik", "--position", "2,0,0"], "unreachable"),
     ] {
         let out = run(&args);

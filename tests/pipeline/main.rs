@@ -2,11 +2,13 @@
 //!
 //! One short training run (5 Adam steps on Sshape) is shared by every test that needs a model.
 
+mod check;
 mod compare;
 mod errors;
 mod invertibility;
 mod kin;
 mod reach;
+mod tables;
 mod train;
 
 use std::path::{Path, PathBuf};

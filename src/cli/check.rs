@@ -1,0 +1,258 @@
+//! `odemorph check`: the stability figures of a saved model, as JSON. Rollouts from random
+//! starts in a box (by default [−1, 1]^d, twice the normalised data's extent) must reach x*
+//! and V(x) = ‖φ_1⁻¹(x) − y*‖²_K must fall at every step; starts far away (‖x₀‖ = 10, 10³,
+//! 10⁶) must converge or end with a typed error, and no rollout may hold NaN or ±∞.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{Result, bail};
+use clap::{Args, ValueEnum};
+use diffeo_ds::{JacobianMode, PathCheck, PathOutcome, RolloutConfig, SavedModel, TimeStepper};
+use odemorph::rng::SplitMix64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The time integrator of the check's rollouts.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum StepperArg {
+    /// x ← x + dt f(x) (as the LASA evaluation).
+    Euler,
+    /// Classic RK4 in time.
+    Rk4,
+}
+
+/// Arguments of `odemorph check`.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Model file.
+    #[arg(long)]
+    model: PathBuf,
+    /// Random starts in the box.
+    #[arg(long, default_value_t = 10_000)]
+    starts: usize,
+    /// Half-width of the box of starts around x* (model units; the data span [−0.5, 0.5]).
+    #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
+    half_width: f64,
+    /// Convergence radius ‖x − x*‖ <.
+    #[arg(long, default_value_t = 1e-3, allow_negative_numbers = true)]
+    tolerance: f64,
+    /// Time integrator.
+    #[arg(long, value_enum, default_value_t = StepperArg::Rk4)]
+    stepper: StepperArg,
+    /// Time step.
+    #[arg(long, default_value_t = 0.05, allow_negative_numbers = true)]
+    dt: f64,
+    /// Steps per rollout at most.
+    #[arg(long, default_value_t = 2000)]
+    max_steps: usize,
+    /// Far-away start radii ‖x₀ − x*‖ (comma-separated; empty for none).
+    #[arg(long, value_delimiter = ',', default_value = "10,1e3,1e6")]
+    far: Vec<f64>,
+    /// Starts per far-away radius (random directions).
+    #[arg(long, default_value_t = 16)]
+    far_starts: usize,
+    /// How f is computed: variational, tangent, backward-jacobian.
+    #[arg(long, default_value = "tangent")]
+    mode: String,
+    /// Seed of the starts.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+/// Starts per lockstep batch.
+const CHUNK: usize = 250;
+
+/// One start that failed, for the report.
+#[derive(Serialize)]
+struct Failure {
+    start: Vec<f64>,
+    error: String,
+}
+
+/// Counts and worst cases over a set of rollouts.
+#[derive(Serialize)]
+struct Group {
+    starts: usize,
+    converged: usize,
+    not_converged: usize,
+    failed: usize,
+    non_finite: usize,
+    lyapunov_decreasing: usize,
+    /// Largest ‖x_last − x*‖ over the rollouts that did not fail.
+    max_final_distance: f64,
+    /// max over every step of every rollout of V(xₖ₊₁)/V(xₖ).
+    worst_lyapunov_ratio: f64,
+    /// Most steps any converged rollout took, and its start.
+    max_steps_to_converge: usize,
+    slowest_start: Option<Vec<f64>>,
+    /// The start that ended farthest from x*.
+    farthest_end_start: Option<Vec<f64>>,
+    /// Up to 10 failed starts with their errors.
+    failures: Vec<Failure>,
+}
+
+impl Group {
+    fn of(paths: &[PathCheck]) -> Self {
+        let count = |p: fn(&PathCheck) -> bool| paths.iter().filter(|c| p(c)).count();
+        let ok: Vec<&PathCheck> = paths
+            .iter()
+            .filter(|c| !matches!(c.outcome, PathOutcome::Failed(_)))
+            .collect();
+        let farthest = ok
+            .iter()
+            .max_by(|a, b| a.final_distance.total_cmp(&b.final_distance));
+        let slowest = paths
+            .iter()
+            .filter(|c| c.outcome == PathOutcome::Converged)
+            .max_by_key(|c| c.steps);
+        Self {
+            starts: paths.len(),
+            converged: count(|c| c.outcome == PathOutcome::Converged),
+            not_converged: count(|c| c.outcome == PathOutcome::NotConverged),
+            failed: count(|c| matches!(c.outcome, PathOutcome::Failed(_))),
+            non_finite: count(|c| !c.finite),
+            lyapunov_decreasing: ok.iter().filter(|c| c.lyapunov_decreasing).count(),
+            max_final_distance: farthest.map_or(0.0, |c| c.final_distance),
+            worst_lyapunov_ratio: ok
+                .iter()
+                .map(|c| c.worst_lyapunov_ratio)
+                .fold(0.0, f64::max),
+            max_steps_to_converge: slowest.map_or(0, |c| c.steps),
+            slowest_start: slowest.map(|c| c.start.clone()),
+            farthest_end_start: farthest.map(|c| c.start.clone()),
+            failures: paths
+                .iter()
+                .filter_map(|c| match &c.outcome {
+                    PathOutcome::Failed(e) => Some(Failure {
+                        start: c.start.clone(),
+                        error: e.clone(),
+                    }),
+                    _ => None,
+                })
+                .take(10)
+                .collect(),
+        }
+    }
+}
+
+#[derive(Serialize)]
+struct FarGroup {
+    radius: f64,
+    #[serde(flatten)]
+    group: Group,
+}
+
+#[derive(Serialize)]
+struct Report {
+    model: String,
+    dim: usize,
+    seed: u64,
+    stepper: &'static str,
+    dt: f64,
+    max_steps: usize,
+    tolerance: f64,
+    mode: &'static str,
+    box_half_width: f64,
+    random_starts: Group,
+    far_away: Vec<FarGroup>,
+    /// Every box start converged with V falling at every step, and every far start converged
+    /// or ended with a typed error; no rollout held a non-finite state.
+    passed: bool,
+    seconds: f64,
+}
+
+/// Runs `odemorph check`.
+pub fn run(args: &CheckArgs) -> Result<()> {
+    for (name, v) in [
+        ("--half-width", args.half_width),
+        ("--tolerance", args.tolerance),
+        ("--dt", args.dt),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("{name} must be a finite number > 0, got {v}");
+        }
+    }
+    if let Some(r) = args.far.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+        bail!("--far radii must be finite numbers > 0, got {r}");
+    }
+    if args.starts == 0 || args.max_steps == 0 {
+        bail!("--starts and --max-steps must be at least 1");
+    }
+    let mode: JacobianMode = args.mode.parse()?;
+    if mode == JacobianMode::Autograd {
+        bail!(
+            "--mode autograd has no batched rollout; use variational, tangent or backward-jacobian"
+        );
+    }
+    let clock = Instant::now();
+    let model = SavedModel::load(&args.model)?;
+    let ds = &model.ds;
+    let d = ds.dim();
+    let target = ds.target().to_vec();
+    let config = RolloutConfig {
+        stepper: match args.stepper {
+            StepperArg::Euler => TimeStepper::Euler,
+            StepperArg::Rk4 => TimeStepper::Rk4,
+        },
+        dt: args.dt,
+        steps: args.max_steps,
+        stop_radius: Some(args.tolerance),
+        mode,
+    };
+    let mut rng = SplitMix64::new(args.seed);
+    let starts: Vec<f64> = (0..args.starts * d)
+        .map(|i| target[i % d] + args.half_width * rng.symmetric())
+        .collect();
+    let check = |starts: &[f64]| -> Result<Vec<PathCheck>> {
+        let parts: Vec<Vec<PathCheck>> = starts
+            .par_chunks(CHUNK * d)
+            .map(|part| diffeo_ds::check_paths(ds, part, &config, CHUNK))
+            .collect::<Result<_, _>>()?;
+        Ok(parts.into_iter().flatten().collect())
+    };
+    let random_starts = Group::of(&check(&starts)?);
+    let mut far_away = Vec::new();
+    for &radius in &args.far {
+        let mut far = Vec::with_capacity(args.far_starts * d);
+        for _ in 0..args.far_starts {
+            let dir: Vec<f64> = (0..d).map(|_| rng.symmetric()).collect();
+            let n = dir.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-12);
+            far.extend(dir.iter().zip(&target).map(|(u, t)| t + radius * u / n));
+        }
+        far_away.push(FarGroup {
+            radius,
+            group: Group::of(&check(&far)?),
+        });
+    }
+    let r = &random_starts;
+    let passed = r.converged == r.starts
+        && r.lyapunov_decreasing == r.starts
+        && r.non_finite == 0
+        && far_away
+            .iter()
+            .all(|f| f.group.not_converged == 0 && f.group.non_finite == 0);
+    let report = Report {
+        model: args.model.display().to_string(),
+        dim: d,
+        seed: args.seed,
+        stepper: match args.stepper {
+            StepperArg::Euler => "euler",
+            StepperArg::Rk4 => "rk4",
+        },
+        dt: args.dt,
+        max_steps: args.max_steps,
+        tolerance: args.tolerance,
+        mode: mode.name(),
+        box_half_width: args.half_width,
+        random_starts,
+        far_away,
+        passed,
+        seconds: clock.elapsed().as_secs_f64(),
+    };
+    println!("{}", serde_json::to_string_pretty(&report)?);
+    if !report.passed {
+        bail!("check failed: see the JSON report on stdout");
+    }
+    Ok(())
+}
