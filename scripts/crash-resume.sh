@@ -3,23 +3,25 @@
 # time with --resume, then let it finish; the final per-demonstration scores and tables must
 # equal those of an uninterrupted run, and no file may be torn (every JSON and CSV parses).
 #
-#   scripts/crash-resume.sh [OUT_DIR]     (KILLS=5 SEED=1 MAX_DELAY=8 seconds by default)
+#   scripts/crash-resume.sh [OUT_DIR]     (KILLS=5 SEED=1 by default)
 #
-# Uses a small configuration (3 shapes × ODE and DMP, reproduction protocol, 150 Adam steps
+# Each kill comes after a random delay between 10 % and 60 % of the uninterrupted run's wall
+# time, so some jobs finish between kills and others are cut mid-training or mid-write.
+# Uses a small configuration (4 shapes × ODE and DMP × both protocols = 16 jobs, 200 Adam steps
 # of a 1 × 16 field), so the whole check takes a few minutes on two cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 OUT=${1:-runs/crash-resume}
 KILLS=${KILLS:-5}
-MAX_DELAY=${MAX_DELAY:-8}
 RANDOM=${SEED:-1}
 # BIN=path/to/odemorph skips the build.
 if [[ -z "${BIN:-}" ]]; then
     cargo build --release --quiet
     BIN=${CARGO_TARGET_DIR:-target}/release/odemorph
 fi
-ARGS=(lasa-bench --shapes Line,Sine,Worm --methods ode,dmp --protocols reproduction
-      --iters 150 --layers 1 --width 16 --steps 4 --threads 1)
+ARGS=(lasa-bench --shapes Line,Sine,Worm,Spoon --methods ode,dmp
+      --protocols reproduction,generalisation --iters 200 --layers 1 --width 16 --steps 4
+      --threads 1)
 
 # Every JSON and CSV file under $1 parses (temporary files of an interrupted write, named
 # .NAME.PID.tmp, are never read and are listed separately).
@@ -66,18 +68,21 @@ PY
 
 rm -rf "$OUT"
 echo "reference: uninterrupted run"
+t0=$(date +%s%N)
 "$BIN" "${ARGS[@]}" --out "$OUT/reference" > /dev/null 2>&1
+ref_ms=$(( ($(date +%s%N) - t0) / 1000000 ))
+echo "  ${ref_ms} ms"
 check_files "$OUT/reference"
 
 echo "killed run: $KILLS SIGKILLs at random points, resumed each time"
 for k in $(seq 1 "$KILLS"); do
     "$BIN" "${ARGS[@]}" --resume --out "$OUT/killed" > /dev/null 2>&1 &
     pid=$!
-    delay=$(( RANDOM % (MAX_DELAY * 10) + 5 ))
-    sleep "$(printf '%d.%d' $((delay / 10)) $((delay % 10)))"
+    delay=$(( ref_ms / 10 + (RANDOM * 32768 + RANDOM) % (ref_ms / 2 + 1) ))
+    sleep "$(printf '%d.%03d' $((delay / 1000)) $((delay % 1000)))"
     if kill -KILL "$pid" 2> /dev/null; then
         saved=$(find "$OUT/killed/trials" -name '*.json' 2> /dev/null | wc -l)
-        echo " kill $k after $((delay / 10)).$((delay % 10)) s: $saved trials saved so far"
+        echo " kill $k after ${delay} ms: $saved trials saved so far"
     else
         echo " kill $k: the run had already finished"
     fi

@@ -205,9 +205,9 @@ fn rk4_is_the_three_eighths_rule_with_an_alias() {
             "--method",
             method,
             "--problem",
-            "lorenz",
+            "vanderpol",
             "--steps",
-            "50",
+            "200",
         ]))["y_end"]
             .clone()
     };

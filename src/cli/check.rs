@@ -49,7 +49,7 @@ pub struct CheckArgs {
     /// Far-away start radii ‖x₀ − x*‖ (comma-separated; empty for none).
     #[arg(long, value_delimiter = ',', default_value = "10,1e3,1e6")]
     far: Vec<f64>,
-    /// Starts per far-away radius (random directions).
+    /// Starts per far-away radius (random directions; 0 skips them).
     #[arg(long, default_value_t = 16)]
     far_starts: usize,
     /// How f is computed: variational, tangent, backward-jacobian.

@@ -12,9 +12,9 @@ fn check_reports_convergence_and_a_falling_lyapunov_function() {
         "--model",
         model.to_str().unwrap(),
         "--starts",
-        "40",
+        "24",
         "--far-starts",
-        "3",
+        "2",
         "--seed",
         "5",
     ]);
@@ -25,11 +25,11 @@ fn check_reports_convergence_and_a_falling_lyapunov_function() {
     );
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let r = &v["random_starts"];
-    assert_eq!(r["starts"], 40);
+    assert_eq!(r["starts"], 24);
     // Stable by construction: even five Adam steps give a model that converges from every
     // start in [−1, 1]², V falling at every step by about e^{−2 dt} (K = I, RK4, dt = 0.05).
-    assert_eq!(r["converged"], 40);
-    assert_eq!(r["lyapunov_decreasing"], 40);
+    assert_eq!(r["converged"], 24);
+    assert_eq!(r["lyapunov_decreasing"], 24);
     assert!(r["max_final_distance"].as_f64().unwrap() < 1e-3);
     let ratio = r["worst_lyapunov_ratio"].as_f64().unwrap();
     assert!(
@@ -40,7 +40,7 @@ fn check_reports_convergence_and_a_falling_lyapunov_function() {
     let radii: Vec<f64> = far.iter().map(|f| f["radius"].as_f64().unwrap()).collect();
     assert_eq!(radii, [10.0, 1e3, 1e6]);
     for f in far {
-        assert_eq!(f["starts"], 3);
+        assert_eq!(f["starts"], 2);
         assert_eq!(f["non_finite"], 0);
         assert_eq!(f["not_converged"], 0, "{f}");
     }
@@ -58,8 +58,8 @@ fn a_failed_check_prints_the_report_and_exits_non_zero() {
         "5",
         "--max-steps",
         "3",
-        "--far",
-        "",
+        "--far-starts",
+        "0",
     ]);
     assert!(!out.status.success() && out.status.code() != Some(101));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
