@@ -5,8 +5,9 @@
 #
 #   scripts/crash-resume.sh [OUT_DIR]     (KILLS=5 SEED=1 by default)
 #
-# Each kill comes after a random delay between 10 % and 60 % of the uninterrupted run's wall
-# time, so some jobs finish between kills and others are cut mid-training or mid-write.
+# Each kill comes after a random delay between 5 % and 30 % of the uninterrupted run's wall
+# time, so some jobs finish between kills and others are cut mid-training or mid-write; the
+# script fails if a run finished before its kill (fewer than KILLS crashes would be tested).
 # Uses a small configuration (4 shapes × ODE and DMP × both protocols = 16 jobs, 200 Adam steps
 # of a 1 × 16 field), so the whole check takes a few minutes on two cores.
 set -euo pipefail
@@ -78,13 +79,13 @@ echo "killed run: $KILLS SIGKILLs at random points, resumed each time"
 for k in $(seq 1 "$KILLS"); do
     "$BIN" "${ARGS[@]}" --resume --out "$OUT/killed" > /dev/null 2>&1 &
     pid=$!
-    delay=$(( ref_ms / 10 + (RANDOM * 32768 + RANDOM) % (ref_ms / 2 + 1) ))
+    delay=$(( ref_ms / 20 + (RANDOM * 32768 + RANDOM) % (ref_ms / 4 + 1) ))
     sleep "$(printf '%d.%03d' $((delay / 1000)) $((delay % 1000)))"
     if kill -KILL "$pid" 2> /dev/null; then
         saved=$(find "$OUT/killed/trials" -name '*.json' 2> /dev/null | wc -l)
         echo " kill $k after ${delay} ms: $saved trials saved so far"
     else
-        echo " kill $k: the run had already finished"
+        echo " kill $k: the run had already finished; try another SEED"; exit 1
     fi
     wait "$pid" 2> /dev/null || true
     check_files "$OUT/killed"

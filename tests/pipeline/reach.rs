@@ -39,11 +39,11 @@ fn reach_runs_all_three_scenarios_within_limits() {
         assert_eq!(t["limits_violated"], false);
         assert!(t["max_joint_speed_ratio"].as_f64().unwrap() <= 1.0 + 1e-9);
         // The 1 kHz rate limiter keeps q̈ and q⃛ at most 90 % of the Panda's limits; the start
-        // from rest and the push saturate the jerk bound, so it is reached, not just respected.
+        // from rest saturates the jerk bound, so it is reached, not just respected.
         let acc = t["max_joint_acceleration_ratio"].as_f64().unwrap();
         let jerk = t["max_joint_jerk_ratio"].as_f64().unwrap();
-        assert!(acc > 0.0 && acc <= 0.9 + 1e-9, "{acc}");
-        assert!(jerk > 0.0 && jerk <= 0.9 + 1e-6, "{jerk}");
+        assert!(acc > 0.5 && acc <= 0.9 + 1e-9, "{acc}");
+        assert!(jerk > 0.85 && jerk <= 0.9 + 1e-6, "{jerk}");
         assert!(t["min_joint_limit_margin_rad"].as_f64().unwrap() > 0.0);
     }
     let worst = trials
