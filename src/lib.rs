@@ -2,7 +2,8 @@
 //!
 //! The library half of the command-line tool: training settings ([`settings`]), the LASA
 //! pipeline ([`pipeline`]), the comparison with the baselines ([`compare`]), figures ([`plot`])
-//! and the progress bar ([`progress`]). The subcommands in `src/cli/` compose these.
+//! the progress bar ([`progress`]), CSV output ([`csv_table`]) and one seeded generator
+//! ([`rng`]). The subcommands in `src/cli/` compose these.
 //!
 //! ```
 //! use odemorph::settings::TrainSettings;
@@ -13,7 +14,9 @@
 //! ```
 
 pub mod compare;
+pub mod csv_table;
 pub mod pipeline;
 pub mod plot;
 pub mod progress;
+pub mod rng;
 pub mod settings;
