@@ -1,7 +1,7 @@
 //! `odemorph`: learn provably stable motions as ODE-driven diffeomorphic dynamical systems.
 //!
 //! The library half of the command-line tool: training settings ([`settings`]), the LASA
-//! pipeline ([`pipeline`]), the comparison with the baselines ([`compare`]), figures ([`plot`])
+//! pipeline ([`pipeline`]), the comparison with the baselines ([`compare`]), figures ([`plot`]),
 //! the progress bar ([`progress`]), CSV output ([`csv_table`]) and one seeded generator
 //! ([`rng`]). The subcommands in `src/cli/` compose these.
 //!
