@@ -113,7 +113,7 @@ impl Default for TrainSettings {
             eval_every: 100,
             zero_init: false,
             pinned: true,
-            trajectory_weight: 0.0,
+            trajectory_weight: 1.0,
             trajectory_points_per_demo: 30,
             restarts: 0,
             collapse_fraction: 0.1,

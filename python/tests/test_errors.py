@@ -1,5 +1,7 @@
 """Bad input raises the right Python exception with the Rust message; nothing crashes."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -56,7 +58,7 @@ def test_bad_training_input_raises_value_error(sshape):
     p, v = sshape.positions, sshape.velocities
     with pytest.raises(ValueError, match="unknown field `iters`"):
         odemorph.DiffeoDS.fit(p, v, dt=sshape.dt, iters=10, progress=False)
-    with pytest.raises(ValueError, match="learning_rate must be positive"):
+    with pytest.raises(ValueError, match=r"learning_rate \(--lr\) must be a finite number > 0"):
         odemorph.DiffeoDS.fit(p, v, dt=sshape.dt, learning_rate=-1.0, progress=False)
     with pytest.raises(ValueError, match="invalid type"):
         odemorph.DiffeoDS.fit(p, v, dt=sshape.dt, iterations=1.5, progress=False)
@@ -86,7 +88,9 @@ def test_model_files_missing_or_corrupt(model, tmp_path):
         "truncated.json": text[: len(text) // 2],
         "garbage.json": "\x00\x01 not json",
         "other.json": '{"format": "something-else", "version": 1}',
-        "version.json": text.replace('"version": 1', '"version": 99'),
+        "version.json": json.dumps({**json.loads(text), "version": 99}),
+        # One changed digit keeps the JSON valid; the checksum must catch it.
+        "checksum.json": json.dumps({**json.loads(text), "target": [0.5, 0.0]}),
     }
     for name, content in cases.items():
         p = tmp_path / name
