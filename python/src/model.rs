@@ -179,8 +179,8 @@ impl PyDiffeoDs {
     ///
     /// `positions` and `velocities` are lists with one T × d array per demonstration (all of
     /// one dimension d). `dt` is the sampling interval (one float, or one per demonstration);
-    /// without it the default `monitor="rollout"` cannot roll the demonstrations out, so the
-    /// `loss` monitor is used unless `monitor` is given. `target` is the equilibrium x*
+    /// without it the demonstrations cannot be rolled out, so the `loss` monitor is used and
+    /// the trajectory term is off (`trajectory_weight=0`) unless these keys are given. `target` is the equilibrium x*
     /// (default: the mean of the demonstrations' last positions). `normalization` is stored
     /// in the model file (`Demonstrations.normalization` for LASA shapes).
     ///
@@ -217,19 +217,25 @@ impl PyDiffeoDs {
             return Err(PyValueError::new_err("no demonstrations"));
         }
         let mut overrides = serde_json::Map::new();
-        let mut monitor_given = false;
+        let (mut monitor_given, mut trajectory_given) = (false, false);
         if let Some(s) = &settings {
             for (k, v) in s.iter() {
                 let key: String = k.extract()?;
                 monitor_given |= key == "monitor";
+                trajectory_given |= key == "trajectory_weight";
                 let value = setting_value(&key, &v)?;
                 overrides.insert(key, value);
             }
         }
         overrides.insert("seed".into(), seed.into());
         let dts = intervals(dt.as_ref(), positions.len())?;
-        if dts.iter().any(Option::is_none) && !monitor_given {
-            overrides.insert("monitor".into(), "loss".into());
+        if dts.iter().any(Option::is_none) {
+            if !monitor_given {
+                overrides.insert("monitor".into(), "loss".into());
+            }
+            if !trajectory_given {
+                overrides.insert("trajectory_weight".into(), 0.0.into());
+            }
         }
         let settings = TrainSettings::with_overrides(overrides).map_err(errors::pipeline)?;
 

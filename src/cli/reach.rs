@@ -326,11 +326,13 @@ pub fn run(args: &ReachArgs) -> Result<()> {
     )?;
     progress::install_ctrlc();
     let mut bar = Bar::new("train reach");
-    // One path without a sampling interval per sample: monitor the velocity loss.
+    // One path without a sampling interval per sample: monitor the velocity loss, and no
+    // trajectory term (it needs the sampling interval too).
     let config = diffeo_ds::TrainConfig {
         monitor: diffeo_ds::Monitor::Loss {
             points_per_demo: None,
         },
+        trajectory: None,
         ..settings.train_config()
     };
     let report = diffeo_ds::train(&mut ds, &data, None, &config, |p| bar.observe(p));

@@ -110,18 +110,20 @@ fn model_from_another_version() {
     let out = run(&["eval", "--model", "/nonexistent/model.json"]);
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.matches("os error 2").count(), 1, "{err}");
-    // A changed digit is a checksum mismatch naming the file.
+    // A changed digit is a checksum mismatch naming the file. The first non-zero digit of the
+    // first parameter is changed: a trailing digit may lie beyond f64 precision and leave the
+    // value (and so the model) as it was.
     let text = std::fs::read_to_string(trained().join("model.json")).unwrap();
     let at = text.find("\"params\": [").unwrap();
-    let end = at + text[at..].find(",\n").unwrap();
-    let digit = if text.as_bytes()[end - 1] == b'3' {
+    let lead = at + text[at..].find(|c: char| ('1'..='9').contains(&c)).unwrap();
+    let digit = if text.as_bytes()[lead] == b'3' {
         "4"
     } else {
         "3"
     };
     std::fs::write(
         &path,
-        format!("{}{digit}{}", &text[..end - 1], &text[end..]),
+        format!("{}{digit}{}", &text[..lead], &text[lead + 1..]),
     )
     .unwrap();
     fails_with(
