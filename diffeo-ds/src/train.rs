@@ -6,6 +6,9 @@
 //! the network). Memory is bounded by checkpointing at step boundaries (see
 //! `tape_flow`): only one step's tape is alive at a time.
 //!
+//! An optional trajectory term ([`crate::trajectory_loss`], `TrainConfig::trajectory`) adds the
+//! squared error of the system's closed-form solution from each demonstration's start.
+//!
 //! The split follows argmin's: the *problem* is [`loss_and_gradient`], the *solver* is
 //! `neural_field::Adam`, and [`train`] is the loop, with an observer callback for progress and
 //! stopping.

@@ -9,10 +9,10 @@ use crate::error::LasaError;
 /// Most LASA demonstrations start at rest and speed up. A few (WShape's 3rd, 4th and 6th,
 /// GShape's 3rd and 6th, among others) start with the hand still moving from before the
 /// recording: the speed falls to almost zero within a few dozen samples before the real motion
-/// begins. Those first samples carry velocities up to about twice the demonstration's median
-/// speed that point away from the motion that follows, and a field fitted to them starts its
-/// rollout the wrong way. The defaults (`window` 50 samples, 5 % of a LASA recording; `ratio`
-/// 10) flag ten recordings of the thirty shapes and no recording that starts at rest.
+/// begins. Those first samples move at up to about twice the demonstration's median speed
+/// (WShape's 3rd recording: 1.96×), and the evaluation's rollouts start from the first sample.
+/// The defaults (`window` 50 samples, 5 % of a LASA recording; `ratio` 10) flag 10 of the 210
+/// recordings, and never one whose first sample is at rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StartTransient {
     /// How many first samples are searched for the slowest one.
