@@ -240,6 +240,14 @@ impl TrainingData {
         Self::from_rows(self.dim, &refs)
     }
 
+    /// The first position of each of `spans`, row-major (the rollout starts).
+    pub(crate) fn starts<'a>(&self, spans: impl IntoIterator<Item = &'a DemoSpan>) -> Vec<f64> {
+        spans
+            .into_iter()
+            .flat_map(|s| self.demo_positions(s)[..self.dim].iter().copied())
+            .collect()
+    }
+
     /// The rows `rows` as new data (one group, no sampling interval).
     fn subset(&self, rows: &[usize]) -> Self {
         let (positions, velocities) = self.gather(rows);
@@ -735,7 +743,6 @@ impl TrainConfig {
 /// A demonstration without a sampling interval; a failed rollout.
 pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
     check_dim(ds, data)?;
-    let d = data.dim();
     let mut total = 0.0;
     // Demonstrations with the same dt and length roll out in lockstep (one batched f per step).
     let mut groups: Vec<((u64, usize), Vec<&DemoSpan>)> = Vec::new();
@@ -752,10 +759,7 @@ pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError>
         }
     }
     for ((dt_bits, len), spans) in groups {
-        let starts: Vec<f64> = spans
-            .iter()
-            .flat_map(|s| data.demo_positions(s)[..d].to_vec())
-            .collect();
+        let starts = data.starts(spans.iter().copied());
         let config = RolloutConfig::euler(f64::from_bits(dt_bits), len - 1);
         let rollouts = ds.rollouts(&starts, &config)?;
         for (span, r) in spans.iter().zip(&rollouts) {

@@ -80,11 +80,7 @@ pub fn trajectory_loss(ds: &DiffeoDs, data: &TrainingData, rows: &[usize]) -> Re
     let d = ds.dim();
     let gain = diagonal_gain(ds)?;
     let samples = row_times(data, rows)?;
-    let starts: Vec<f64> = data
-        .demos()
-        .iter()
-        .flat_map(|s| data.demo_positions(s)[..d].to_vec())
-        .collect();
+    let starts = data.starts(data.demos());
     let y0 = ds.flow().inverse_flow(&starts)?;
     let y_star = ds.latent_target();
     let (gain, y0) = (&gain, &y0);
@@ -143,11 +139,7 @@ pub fn trajectory_loss_and_gradient(
     let p = samples.len();
 
     // 1. Backward solve of the starts with x* as an extra last row: [Y₀; y*] = φ_1⁻¹([X₀; x*]).
-    let mut stacked: Vec<f64> = data
-        .demos()
-        .iter()
-        .flat_map(|s| data.demo_positions(s)[..d].to_vec())
-        .collect();
+    let mut stacked = data.starts(data.demos());
     stacked.extend_from_slice(ds.target());
     let back = segment(Direction::Backward);
     let back_points = back.run(vec![Matrix::from_vec(n_demos + 1, d, stacked)], tape_budget);
