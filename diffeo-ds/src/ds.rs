@@ -285,6 +285,22 @@ impl DiffeoDs {
                 got: out.len(),
             });
         }
+        if self.flow.field().splits_layers() {
+            // A network large enough to split its layers over threads: move the whole query to
+            // a rayon worker once, rather than once per layer evaluation.
+            return neural_field::on_worker(|| self.velocity_on_thread(x, mode, out, ws));
+        }
+        self.velocity_on_thread(x, mode, out, ws)
+    }
+
+    /// [`DiffeoDs::velocity_into`] for a checked `x` and `out`, on the current thread.
+    fn velocity_on_thread(
+        &self,
+        x: &[f64],
+        mode: JacobianMode,
+        out: &mut [f64],
+        ws: &mut FlowWorkspace,
+    ) -> Result<(), DsError> {
         if mode == JacobianMode::Autograd {
             let (y, mut k) = autograd::inverse_flow_with_jacobian(&self.flow, x)?;
             self.latent.velocity_into(&y, &self.latent_target, out);

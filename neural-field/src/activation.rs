@@ -2,6 +2,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::fma::mul_add;
+
 /// A scalar activation function σ applied elementwise.
 ///
 /// Each is smooth enough for the reverse-over-forward scheme: the tangent pass uses σ′ and the
@@ -30,17 +32,18 @@ const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
 const ROUND: f64 = 6_755_399_441_055_744.0;
 
 /// eˣ by range reduction x = k ln 2 + r, |r| ≤ ln 2 / 2, and a degree-13 Taylor polynomial
-/// (truncation < 2e-16 relative), scaled by 2ᵏ through the exponent bits. Branch-free and
-/// inlined, unlike a libm call; arguments are clamped to [−708, 709] (no overflow to ∞).
+/// (truncation < 2e-16 relative) in Horner form (fused multiply-adds where the CPU has them), scaled by 2ᵏ through
+/// the exponent bits. Branch-free and inlined, unlike a libm call; arguments are clamped to
+/// [−708, 709] (no overflow to ∞).
 #[inline]
 pub(crate) fn exp_poly(x: f64) -> f64 {
     let x = x.clamp(-708.0, 709.0);
-    let kr = x * LOG2_E + ROUND;
+    let kr = mul_add(x, LOG2_E, ROUND);
     let k = kr - ROUND;
-    let r = (x - k * LN2_HI) - k * LN2_LO;
-    let mut p = 1.0 / 6_227_020_800.0; // 1/13!
+    let r = mul_add(-k, LN2_LO, mul_add(-k, LN2_HI, x));
+    let mut p: f64 = 1.0 / 6_227_020_800.0; // 1/13!
     for c in EXP_TAYLOR {
-        p = p * r + c;
+        p = mul_add(p, r, c);
     }
     p * pow2_rounded(kr)
 }
@@ -207,6 +210,15 @@ impl Activation {
                 let (d1, d2) = self.d1_d2(z);
                 (self.value(z), d1, d2)
             }
+        }
+    }
+
+    /// σ over a slice, in place: `z[e] ← σ(z[e])` (vectorised for tanh, as
+    /// [`Activation::apply_d1`]).
+    pub fn apply(self, z: &mut [f64]) {
+        match self {
+            Self::Tanh => z.iter_mut().for_each(|v| *v = tanh_fast(*v)),
+            _ => z.iter_mut().for_each(|v| *v = self.value(*v)),
         }
     }
 

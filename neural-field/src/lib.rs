@@ -1,6 +1,8 @@
 #![doc = include_str!("../README.md")]
 
 pub mod activation;
+mod few_rows;
+mod fma;
 pub mod io;
 pub mod matrix;
 pub mod network;
@@ -9,6 +11,7 @@ mod small;
 pub mod tape;
 
 pub use activation::Activation;
+pub use few_rows::on_worker;
 pub use io::{FORMAT_VERSION, SaveError, SavedNetwork};
 pub use matrix::Matrix;
 pub use network::{

@@ -3,18 +3,24 @@
 use faer::{Accum, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
 use std::cell::RefCell;
+use std::collections::HashMap;
 
 /// Buffers at least this long (32 KiB) are recycled through a per-thread pool.
 const POOL_MIN_LEN: usize = 1 << 12;
-/// The pool keeps at most this many bytes per thread.
-const POOL_MAX_BYTES: usize = 256 << 20;
+/// The pool keeps at most this many bytes per thread: enough for every buffer of one training
+/// step's tapes at 700 points (≈ 430 MiB on one thread), so a steady training loop reuses them
+/// all. (1 GiB raised the peak at 7 000 points from 0.73 to 1.0 GB; 512 MiB: 0.77 GB.)
+const POOL_MAX_BYTES: usize = 512 << 20;
 
-/// Per-thread free list of large buffers. A training loop builds a fresh tape every step; without
-/// recycling, the allocator returned those megabytes to the OS and every step page-faulted all of
-/// them back in (measured ~13 000 page faults per forward + backward at width 64, batch 1000).
+/// Per-thread free lists of large buffers, by capacity. A training loop builds a fresh tape
+/// every step; without recycling, the allocator returned those megabytes to the OS and every
+/// step page-faulted all of them back in (measured ~13 000 page faults per forward + backward
+/// at width 64, batch 1000). Each step asks for the same sizes as the last, so a request takes
+/// a buffer of exactly its length when there is one (a first fit within 2× left ~50 requests
+/// per step unserved), else the smallest one up to twice its length.
 #[derive(Default)]
 struct BufferPool {
-    free: Vec<Vec<f64>>,
+    free: HashMap<usize, Vec<Vec<f64>>>,
     bytes: usize,
 }
 
@@ -29,18 +35,24 @@ fn pooled_buffer(len: usize) -> Vec<f64> {
         let reused = POOL
             .try_with(|p| {
                 let mut p = p.borrow_mut();
-                let i = p
-                    .free
-                    .iter()
-                    .position(|b| b.capacity() >= len && b.capacity() <= 2 * len)?;
-                let b = p.free.swap_remove(i);
+                let cap = if p.free.get(&len).is_some_and(|v| !v.is_empty()) {
+                    len
+                } else {
+                    // No exact match: the smallest pooled capacity up to 2 × len.
+                    p.free
+                        .iter()
+                        .filter(|(c, v)| **c > len && **c <= 2 * len && !v.is_empty())
+                        .map(|(c, _)| *c)
+                        .min()?
+                };
+                let b = p.free.get_mut(&cap)?.pop()?;
                 p.bytes -= b.capacity() * 8;
                 Some(b)
             })
             .ok()
             .flatten();
         if let Some(mut b) = reused {
-            // Shrinking keeps the old values; growing within capacity fills with zeros.
+            // Within capacity: shrinking keeps the old values, growing fills with zeros.
             b.resize(len, 0.0);
             return b;
         }
@@ -64,7 +76,7 @@ fn recycle(buf: Vec<f64>) {
             let mut p = p.borrow_mut();
             if p.bytes + bytes <= POOL_MAX_BYTES {
                 p.bytes += bytes;
-                p.free.push(buf);
+                p.free.entry(buf.capacity()).or_default().push(buf);
             }
         });
     }
@@ -75,7 +87,7 @@ fn recycle(buf: Vec<f64>) {
 /// A batch of `B` points in ℝⁿ is a `B × n` matrix; a batch of `B` small `d × d` matrices is a
 /// `B × (d·d)` matrix whose row `b` holds matrix `b` in row-major order.
 ///
-/// Large buffers (≥ 32 KiB) are recycled through a per-thread pool of at most 256 MiB, so
+/// Large buffers (≥ 32 KiB) are recycled through a per-thread pool of at most 512 MiB, so
 /// building a tape per training step does not page-fault its memory back in every step.
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
 pub struct Matrix {

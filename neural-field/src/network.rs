@@ -1,6 +1,7 @@
 //! Velocity-field networks v(t, x): ℝᵈ × [0, 1] → ℝᵈ fed the row `[x, t]`, with forward tangents.
 
 use crate::activation::Activation;
+use crate::few_rows::{self, FEW_ROWS, matmul_few_rows, on_worker, pack_panels};
 use crate::matrix::Matrix;
 use crate::tape::{Gradients, Tape, Var};
 use faer::Accum;
@@ -245,6 +246,9 @@ pub struct Network {
     params: Vec<f64>,
     /// Parameters after spectral normalisation (equal to `params` without it).
     effective: Vec<f64>,
+    /// The effective weight matrices as column panels for the few-row product (at each
+    /// weight tensor's offset; other entries unused).
+    panels: Vec<f64>,
     /// Power-iteration vectors (u, v) per weight matrix, in `weight_indices` order.
     sn_vectors: Vec<(Vec<f64>, Vec<f64>)>,
     max_width: usize,
@@ -312,6 +316,7 @@ impl Network {
             tensors,
             layers,
             effective: params.clone(),
+            panels: params.clone(),
             params,
             sn_vectors,
             max_width,
@@ -454,6 +459,22 @@ impl Network {
     fn refresh_effective(&mut self) {
         self.version = NEXT_VERSION.fetch_add(1, Ordering::Relaxed);
         self.effective.copy_from_slice(&self.params);
+        self.normalise_spectrally();
+        for i in weight_indices(&self.layers) {
+            let t = self.tensors[i];
+            let range = t.offset..t.offset + t.len();
+            pack_panels(
+                &self.effective[range.clone()],
+                t.rows,
+                t.cols,
+                &mut self.panels[range],
+            );
+        }
+    }
+
+    /// `effective ← params` with each weight divided by max(1, σ̂ / c) (a no-op without
+    /// spectral normalisation).
+    fn normalise_spectrally(&mut self) {
         let Some(sn) = self.spec.spectral_norm else {
             return;
         };
@@ -843,6 +864,34 @@ impl Network {
         b: usize,
         k: usize,
         t: f64,
+        fill: impl Fn(usize, usize, &mut [f64]) + Sync,
+        ws: &mut Workspace,
+    ) {
+        if (1 + k) * b <= FEW_ROWS && self.splits_layers() {
+            on_worker(|| self.run_layers(b, k, t, &fill, ws));
+        } else {
+            self.run_layers(b, k, t, fill, ws);
+        }
+    }
+
+    /// Whether evaluating one point (with up to two tangents) splits some layer over rayon's
+    /// threads: true for layers of more than 2¹⁷ weights (ResNet 10 × 512), false for the
+    /// small default networks. Such an evaluation runs on a rayon worker, moved there when
+    /// called from another thread; a caller making many evaluations in a row (an ODE solve)
+    /// should move the whole loop once with [`on_worker`](crate::on_worker), since each move
+    /// blocks the calling thread on a wake-up.
+    pub fn splits_layers(&self) -> bool {
+        weight_indices(&self.layers)
+            .into_iter()
+            .any(|i| few_rows::splits(self.tensors[i].rows, self.tensors[i].cols))
+    }
+
+    /// [`Network::run`] on the current thread.
+    fn run_layers(
+        &self,
+        b: usize,
+        k: usize,
+        t: f64,
         fill: impl Fn(usize, usize, &mut [f64]),
         ws: &mut Workspace,
     ) {
@@ -919,13 +968,16 @@ impl Network {
     fn affine_rows(&self, inp: &[f64], m: usize, b: usize, w: usize, bias: usize, out: &mut [f64]) {
         let tw = self.tensors[w];
         let wv = self.tensor(w);
-        // faer for every row count: measured faster than a hand loop of axpys even for the
-        // 3 rows of one query with two tangents (89 µs against 189 µs per backward-Jacobian query).
-        let a = faer::MatRef::from_row_major_slice(inp, m, tw.rows);
-        let wm = faer::MatRef::from_row_major_slice(wv, tw.rows, tw.cols);
-        let o = faer::MatMut::from_row_major_slice_mut(out, m, tw.cols);
-        faer::linalg::matmul::matmul(o, Accum::Replace, a, wm, 1.0, faer::Par::Seq);
-        crate::matrix::clear_upper_vector_state();
+        if m <= FEW_ROWS {
+            let panels = &self.panels[tw.offset..tw.offset + tw.len()];
+            matmul_few_rows(inp, m, tw.rows, panels, tw.cols, out);
+        } else {
+            let a = faer::MatRef::from_row_major_slice(inp, m, tw.rows);
+            let wm = faer::MatRef::from_row_major_slice(wv, tw.rows, tw.cols);
+            let o = faer::MatMut::from_row_major_slice_mut(out, m, tw.cols);
+            faer::linalg::matmul::matmul(o, Accum::Replace, a, wm, 1.0, faer::Par::Seq);
+            crate::matrix::clear_upper_vector_state();
+        }
         let bv = self.tensor(bias);
         for row in out[..b * tw.cols].chunks_exact_mut(tw.cols) {
             row.iter_mut().zip(bv).for_each(|(x, y)| *x += y);
@@ -936,6 +988,10 @@ impl Network {
 /// In place on `(1+k)` stacked blocks of `bn` entries: block 0 ← σ(Z), block i ← σ′(Z) ⊙ Żᵢ.
 fn act_jvp_in_place(buf: &mut [f64], bn: usize, act: Activation, d1: &mut Vec<f64>) {
     let (head, tail) = buf.split_at_mut(bn);
+    if tail.is_empty() {
+        act.apply(head);
+        return;
+    }
     d1.resize(bn, 0.0);
     act.apply_d1(head, d1);
     for blk in tail.chunks_exact_mut(bn) {
