@@ -16,8 +16,6 @@ pub const MONITOR_POINTS_PER_DEMO: usize = 100;
 
 /// Names accepted for `architecture`.
 pub const ARCHITECTURES: [&str; 3] = ["mlp", "resnet", "resnet-ln"];
-/// Names accepted for `activation`.
-pub const ACTIVATIONS: [&str; 6] = ["tanh", "softplus", "sigmoid", "elu", "sin", "swish"];
 
 /// All hyperparameters of one training run. Unknown keys in a config file are an error that
 /// names the valid keys.
@@ -530,16 +528,5 @@ impl TrainSettings {
 /// # Errors
 /// An unknown name; the message lists the valid ones.
 pub fn parse_activation(name: &str) -> Result<Activation> {
-    Ok(match name.to_ascii_lowercase().as_str() {
-        "tanh" => Activation::Tanh,
-        "softplus" => Activation::Softplus,
-        "sigmoid" => Activation::Sigmoid,
-        "elu" => Activation::Elu,
-        "sin" => Activation::Sin,
-        "swish" | "silu" => Activation::Swish,
-        other => bail!(
-            "unknown activation `{other}`; valid: {}",
-            ACTIVATIONS.join(", ")
-        ),
-    })
+    Ok(name.parse::<Activation>()?)
 }

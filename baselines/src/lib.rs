@@ -3,7 +3,6 @@
 pub mod demo;
 pub mod dmp;
 pub mod error;
-mod linalg;
 
 pub use demo::{Demonstration, MotionModel};
 pub use dmp::{Dmp, DmpConfig, DmpScaling, DmpSet, fit_dmps};

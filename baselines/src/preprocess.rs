@@ -122,7 +122,7 @@ pub fn savitzky_golay(
                 }
             }
         }
-        if !crate::linalg::solve_small(&mut a, &mut b, p) {
+        if neural_field::dense::solve(&a, &mut b, p).is_none() {
             return Err(BaselineError::Numerical(
                 "Savitzky–Golay normal equations are singular".into(),
             ));

@@ -48,7 +48,6 @@ use serde::{Deserialize, Serialize};
 
 use crate::demo::{Demonstration, MotionModel, check_rollout_args};
 use crate::error::BaselineError;
-use crate::linalg::solve_small;
 
 /// Architecture and training settings of SDS-EF. The defaults are the official release's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -232,15 +231,14 @@ impl SdsEf {
     /// projections and speed net drawn from `config.seed`.
     ///
     /// # Errors
-    /// [`BaselineError::InvalidConfig`] for a bad config or `dim` outside 1..=7 (the tape's
-    /// per-row solve is for d ≤ 7); [`BaselineError::InvalidArgument`] for a bad goal.
+    /// [`BaselineError::InvalidConfig`] for a bad config or `dim` = 0;
+    /// [`BaselineError::InvalidArgument`] for a bad goal.
     pub fn new(dim: usize, goal: &[f64], config: &SdsEfConfig) -> Result<Self, BaselineError> {
         config.check()?;
-        if !(1..=neural_field::MAX_SMALL_DIM).contains(&dim) {
-            return Err(BaselineError::InvalidConfig(format!(
-                "dimension {dim} is outside 1..={}",
-                neural_field::MAX_SMALL_DIM
-            )));
+        if dim == 0 {
+            return Err(BaselineError::InvalidConfig(
+                "the dimension must be at least 1".into(),
+            ));
         }
         check_rollout_args(dim, goal, 1.0)?;
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
@@ -516,7 +514,7 @@ impl SdsEf {
     /// numerically singular or the result is not finite.
     pub fn velocity(&self, x: &[f64]) -> Result<Vec<f64>, BaselineError> {
         check_rollout_args(self.dim, x, 1.0)?;
-        let (y, mut j) = self.psi_with_jacobian(x);
+        let (y, j) = self.psi_with_jacobian(x);
         let mut yd: Vec<f64> = y
             .iter()
             .zip(&self.latent_goal)
@@ -524,7 +522,7 @@ impl SdsEf {
             .collect();
         let n = (yd.iter().map(|v| v * v).sum::<f64>() + self.config.eps * self.config.eps).sqrt();
         yd.iter_mut().for_each(|v| *v = -*v / n);
-        if !solve_small(&mut j, &mut yd, self.dim) {
+        if neural_field::dense::solve(&j, &mut yd, self.dim).is_none() {
             return Err(BaselineError::Numerical("J_ψ is singular".into()));
         }
         let sp = self.speed(x);

@@ -1,5 +1,8 @@
 //! Shared helpers: LASA shapes as flat row-major demonstrations.
 
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
 use baselines::Demonstration;
 use lasa_data::Shape;
 
@@ -33,16 +36,17 @@ impl FlatShape {
     }
 }
 
-/// A deterministic pseudo-random stream in [−1, 1) (SplitMix64).
-pub struct Stream(pub u64);
+/// A deterministic pseudo-random stream in [−1, 1), from the seeded ChaCha8 generator the
+/// crate itself uses.
+pub struct Stream(ChaCha8Rng);
 
 impl Stream {
+    /// The stream of `seed`.
+    pub fn new(seed: u64) -> Self {
+        Self(ChaCha8Rng::seed_from_u64(seed))
+    }
+
     pub fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^= z >> 31;
-        2.0 * ((z >> 11) as f64 / (1u64 << 53) as f64) - 1.0
+        self.0.random_range(-1.0..1.0)
     }
 }

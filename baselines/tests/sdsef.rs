@@ -11,7 +11,7 @@ use crate::common::{FlatShape, Stream};
 /// A model with non-trivial random coupling weights (ψ far from the identity).
 fn random_model(config: &SdsEfConfig, goal: &[f64], seed: u64, amplitude: f64) -> SdsEf {
     let mut m = SdsEf::new(goal.len(), goal, config).unwrap();
-    let mut s = Stream(seed);
+    let mut s = Stream::new(seed);
     let p: Vec<f64> = m
         .params()
         .iter()
@@ -108,7 +108,7 @@ fn equilibrium_is_exactly_the_goal() {
 fn rollouts_from_random_starts_converge() {
     let goal = [0.0, 0.0];
     let m = random_model(&SdsEfConfig::default(), &goal, 11, 0.02);
-    let mut s = Stream(99);
+    let mut s = Stream::new(99);
     let dt = 0.01;
     for _ in 0..10 {
         let start = [s.next(), s.next()];
@@ -164,7 +164,7 @@ fn tape_loss_matches_the_f64_path() {
         ..small_config()
     };
     let m = random_model(&cfg, &goal, 5, 0.1);
-    let mut s = Stream(1);
+    let mut s = Stream::new(1);
     let pos: Vec<f64> = (0..40).map(|_| s.next() * 0.5).chain(goal).collect();
     let vel: Vec<f64> = (0..42).map(|_| s.next()).collect();
     let data = TrainingData::from_demos(&[Demonstration::new(&pos, &vel, 0.01)], 2).unwrap();
@@ -201,7 +201,7 @@ fn gradient_matches_finite_differences() {
         ..SdsEfConfig::default()
     };
     let m = random_model(&cfg, &goal, 17, 0.3);
-    let mut s = Stream(4);
+    let mut s = Stream::new(4);
     let pos: Vec<f64> = (0..20).map(|_| s.next() * 0.5).collect();
     let vel: Vec<f64> = (0..20).map(|_| s.next() * 0.5).collect();
     let data = TrainingData::from_demos(&[Demonstration::new(&pos, &vel, 0.01)], 2).unwrap();
@@ -262,9 +262,13 @@ fn bad_input_gives_typed_errors() {
         Err(BaselineError::InvalidArgument(_))
     ));
     assert!(matches!(
-        SdsEf::new(8, &[0.0; 8], &SdsEfConfig::default()),
+        SdsEf::new(0, &[], &SdsEfConfig::default()),
         Err(BaselineError::InvalidConfig(_))
     ));
+    // d = 8 was refused while the tape's per-row solve stopped at 7; it is a working model now.
+    let wide = SdsEf::new(8, &[0.0; 8], &SdsEfConfig::default()).unwrap();
+    let f = wide.velocity(&[0.1; 8]).unwrap();
+    assert!(f.len() == 8 && f.iter().all(|v| v.is_finite()));
     assert!(matches!(
         SdsEf::new(
             2,

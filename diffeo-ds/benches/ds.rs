@@ -1,6 +1,7 @@
 //! Latency of f(x) in every Jacobian mode, and the cost of one training step.
 //!
-//! d = 2, MLP 3 × 64 (tanh), RK4 (3/8 rule) × 10 steps each way, as in DESIGN.md §5.
+//! d = 2, MLP 3 × 64 (tanh), RK4 (3/8 rule) × 10 steps each way: the configuration of issue 12's
+//! side-by-side comparison with PyTorch + torchdiffeq.
 
 use std::hint::black_box;
 

@@ -9,8 +9,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::flow::{Flow, FlowWorkspace, check_batch};
 use crate::integration::Direction;
-use crate::linalg;
 use crate::{DsError, autograd};
+use neural_field::dense::Lu;
 
 /// How the push-forward term J_1(y) f0(y) is computed. All four agree to solver accuracy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -302,26 +302,16 @@ impl DiffeoDs {
         ws: &mut FlowWorkspace,
     ) -> Result<(), DsError> {
         if mode == JacobianMode::Autograd {
-            let (y, mut k) = autograd::inverse_flow_with_jacobian(&self.flow, x)?;
+            let (y, k) = autograd::inverse_flow_with_jacobian(&self.flow, x)?;
             self.latent.velocity_into(&y, &self.latent_target, out);
-            self.solve_push_forward(&mut k, out)?;
+            ws.lu.factor(&k);
+            solve_push_forward(&ws.lu, out)?;
             check_finite(out)
         } else {
             // One point is the batch of one: the block-major state [z, w₁, …] of a single
             // point is its own state layout.
             self.push_forward_batch(x, 1, mode, out, ws)
         }
-    }
-
-    /// `f0 ← K⁻¹ f0` for the Jacobian K = ∂φ_1⁻¹/∂x (destroyed).
-    fn solve_push_forward(&self, k: &mut [f64], f0: &mut [f64]) -> Result<(), DsError> {
-        let det = linalg::solve_in_place(k, f0, self.dim());
-        if det == 0.0 || !det.is_finite() {
-            return Err(DsError::SingularJacobian {
-                what: "the query point",
-            });
-        }
-        Ok(())
     }
 
     /// f at a batch of points (n × d row-major).
@@ -453,7 +443,8 @@ impl DiffeoDs {
                         .extend((0..d * d).map(|rc| state[(1 + rc % d) * n + p * d + rc / d]));
                     self.latent
                         .velocity_into(&state[p * d..(p + 1) * d], &self.latent_target, o);
-                    self.solve_push_forward(&mut ws.matrix, o)?;
+                    ws.lu.factor(&ws.matrix);
+                    solve_push_forward(&ws.lu, o)?;
                 }
             }
             JacobianMode::Autograd => unreachable!("the callers handle it point by point"),
@@ -491,6 +482,15 @@ fn push_unit_blocks(state: &mut Vec<f64>, b: usize, d: usize) {
             state.extend((0..d).map(|j| if i == j { 1.0 } else { 0.0 }));
         }
     }
+}
+
+/// `f0 ← K⁻¹ f0` for the factors of the Jacobian K = ∂φ_1⁻¹/∂x.
+fn solve_push_forward(k: &Lu, f0: &mut [f64]) -> Result<(), DsError> {
+    k.solve_checked(f0)
+        .map(|_| ())
+        .ok_or(DsError::SingularJacobian {
+            what: "the query point",
+        })
 }
 
 /// f must come out finite.

@@ -8,9 +8,9 @@
 //! det J_1 = exp(∫₀¹ tr Dv(t, φ_t) dt) > 0.
 
 use neural_field::Network;
+use neural_field::dense::{self, Lu};
 
 use crate::integration::{Direction, Integrator};
-use crate::linalg;
 use crate::{DsError, Integration};
 
 /// A velocity field v(t, x) with an integration scheme: the map φ_1 and its inverse.
@@ -32,6 +32,8 @@ pub struct FlowWorkspace {
     pub(crate) scratch: Vec<f64>,
     /// A d × d scratch matrix (the Jacobian to solve with).
     pub(crate) matrix: Vec<f64>,
+    /// The LU factors of `matrix`.
+    pub(crate) lu: Lu,
     /// N(p, t) of a pinned flow at the stage times seen so far.
     pub(crate) pin_cache: PinCache,
 }
@@ -155,6 +157,7 @@ impl Flow {
             state: Vec::new(),
             scratch: Vec::new(),
             matrix: Vec::new(),
+            lu: Lu::new(&vec![0.0; self.dim() * self.dim()], self.dim()),
             pin_cache: PinCache::default(),
         }
     }
@@ -326,14 +329,14 @@ impl Flow {
                 field.eval(z, t, dz, net);
                 self.unpin(t, 1, dz, net, pin_cache);
                 field.jacobian(z, t, &mut dv, net);
-                linalg::matmul_into(&dv, jac, d, &mut drest[..d * d]);
+                dense::matmul_into(&dv, jac, d, &mut drest[..d * d]);
                 drest[d * d] = (0..d).map(|i| dv[i * d + i]).sum();
             },
             &mut state,
             Direction::Forward,
         )?;
         let jacobian = state[d..d + d * d].to_vec();
-        let det = linalg::det(&jacobian, d);
+        let det = dense::det(&jacobian, d);
         Ok(FlowJacobian {
             image: state[..d].to_vec(),
             jacobian,

@@ -6,7 +6,6 @@ mod ds;
 mod error;
 mod flow;
 mod integration;
-mod linalg;
 mod model_file;
 mod rollout;
 mod stability;

@@ -3,8 +3,10 @@
 //! The gradient is exact for the discrete model: reverse mode through every stage of the
 //! fixed-step backward solve (y = φ_1⁻¹(x) and y* = φ_1⁻¹(x*)) and of the forward tangent
 //! solve (w = J_1(y) f0(y) from dw/dt = Dv w), through Dv itself (mixed second derivatives of
-//! the network). Memory is bounded by checkpointing at step boundaries (see
-//! `tape_flow`): only one step's tape is alive at a time.
+//! the network). Memory is bounded by checkpointing at step boundaries (see `tape_flow`):
+//! the step tapes of a solve are kept for its reverse sweep while they fit a budget
+//! (512 MiB per gradient, shared by its shards); beyond it each step is recomputed in the
+//! sweep, so only one step's tape is alive at a time.
 //!
 //! An optional trajectory term ([`crate::trajectory_loss`], `TrainConfig::trajectory`) adds the
 //! squared error of the system's closed-form solution from each demonstration's start.

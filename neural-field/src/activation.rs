@@ -98,6 +98,29 @@ pub(crate) fn softplus(z: f64) -> f64 {
 }
 
 impl Activation {
+    /// Every activation, in declaration order.
+    pub const ALL: [Activation; 6] = [
+        Self::Tanh,
+        Self::Softplus,
+        Self::Sigmoid,
+        Self::Elu,
+        Self::Sin,
+        Self::Swish,
+    ];
+
+    /// The lower-case name (`tanh`, `softplus`, `sigmoid`, `elu`, `sin`, `swish`), as
+    /// [`FromStr`](std::str::FromStr) reads it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tanh => "tanh",
+            Self::Softplus => "softplus",
+            Self::Sigmoid => "sigmoid",
+            Self::Elu => "elu",
+            Self::Sin => "sin",
+            Self::Swish => "swish",
+        }
+    }
+
     /// σ(z).
     #[inline]
     pub fn value(self, z: f64) -> f64 {
@@ -276,6 +299,40 @@ impl Activation {
             Self::Sigmoid => 0.25,
             Self::Swish => 1.1,
         }
+    }
+}
+
+impl std::fmt::Display for Activation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// An activation name that [`Activation`]'s `FromStr` does not know.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown activation `{0}`; valid: tanh, softplus, sigmoid, elu, sin, swish (or silu)")]
+pub struct UnknownActivation(pub String);
+
+impl std::str::FromStr for Activation {
+    type Err = UnknownActivation;
+
+    /// A name of [`Activation::name`], case-insensitive; `silu` is accepted for `swish`.
+    ///
+    /// ```
+    /// use neural_field::Activation;
+    /// assert_eq!("Tanh".parse::<Activation>().unwrap(), Activation::Tanh);
+    /// assert_eq!("silu".parse::<Activation>().unwrap(), Activation::Swish);
+    /// assert!("relu".parse::<Activation>().is_err());
+    /// ```
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let lower = s.to_ascii_lowercase();
+        if lower == "silu" {
+            return Ok(Self::Swish);
+        }
+        Self::ALL
+            .into_iter()
+            .find(|a| a.name() == lower)
+            .ok_or_else(|| UnknownActivation(s.to_string()))
     }
 }
 

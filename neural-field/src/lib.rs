@@ -1,16 +1,16 @@
 #![doc = include_str!("../README.md")]
 
 pub mod activation;
+pub mod dense;
 mod few_rows;
 mod fma;
 pub mod io;
 pub mod matrix;
 pub mod network;
 pub mod optim;
-mod small;
 pub mod tape;
 
-pub use activation::Activation;
+pub use activation::{Activation, UnknownActivation};
 pub use few_rows::on_worker;
 pub use io::{FORMAT_VERSION, SaveError, SavedNetwork};
 pub use matrix::Matrix;
@@ -19,5 +19,4 @@ pub use network::{
     SpectralNorm, Workspace,
 };
 pub use optim::{Adam, AdamConfig, LrSchedule, clip_grad_norm};
-pub use small::MAX_SMALL_DIM;
 pub use tape::{Gradients, Tape, TapeError, Var};

@@ -90,10 +90,40 @@ fn recycle(buf: Vec<f64>) {
 /// Large buffers (≥ 32 KiB) are recycled through a per-thread pool of at most 512 MiB, so
 /// building a tape per training step does not page-fault its memory back in every step.
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "MatrixFields")]
 pub struct Matrix {
     rows: usize,
     cols: usize,
     data: Vec<f64>,
+}
+
+/// The serialised fields of a [`Matrix`], checked before they become one.
+#[derive(Deserialize)]
+struct MatrixFields {
+    rows: usize,
+    cols: usize,
+    data: Vec<f64>,
+}
+
+impl TryFrom<MatrixFields> for Matrix {
+    type Error = String;
+
+    /// Rejects data whose length is not `rows × cols` (it would index out of bounds later).
+    fn try_from(m: MatrixFields) -> Result<Self, String> {
+        if m.rows.checked_mul(m.cols) != Some(m.data.len()) {
+            return Err(format!(
+                "matrix of {} × {} with {} entries",
+                m.rows,
+                m.cols,
+                m.data.len()
+            ));
+        }
+        Ok(Self {
+            rows: m.rows,
+            cols: m.cols,
+            data: m.data,
+        })
+    }
 }
 
 impl Clone for Matrix {

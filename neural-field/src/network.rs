@@ -667,7 +667,7 @@ impl Network {
     /// of Dv is Dv·eᵢ) and one per-row transpose.
     ///
     /// # Panics
-    /// If `x` is not `B × d` or d > 7.
+    /// If `x` is not `B × d`.
     #[track_caller]
     pub fn jacobian_tape(&self, tape: &mut Tape, p: &NetParams, x: Var, t: f64) -> (Var, Var) {
         let d = self.spec.input_dim;

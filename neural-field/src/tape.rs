@@ -1,20 +1,47 @@
 //! The tape: an arena of nodes in creation order, with one reverse sweep for gradients.
 
 use crate::activation::Activation;
+use crate::dense::{Lu, cofactor_matrix, square_dim, transpose_into};
 use crate::matrix::{Matrix, Transpose, gemm};
-use crate::small::{SmallLu, cofactor_matrix, square_dim};
 use faer::Accum;
+use std::sync::atomic::{AtomicU64, Ordering};
 use thiserror::Error;
 
-/// A handle to a node on a [`Tape`] (an index into its arena). Cheap to copy.
+/// A handle to a node on a [`Tape`]: its index in the arena and the identity of the tape that
+/// made it. Cheap to copy. Handing a `Var` to another tape panics (it would otherwise name an
+/// unrelated node there).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-pub struct Var(pub(crate) usize);
+pub struct Var(pub(crate) usize, TapeId);
 
 impl Var {
     /// The node's position on its tape (creation order).
     pub fn index(self) -> usize {
         self.0
     }
+}
+
+/// The identity of a [`Tape`], unique within the process (clones share it: their nodes are
+/// the same).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+struct TapeId(u64);
+
+impl TapeId {
+    fn fresh() -> Self {
+        static NEXT: AtomicU64 = AtomicU64::new(1);
+        TapeId(NEXT.fetch_add(1, Ordering::Relaxed))
+    }
+}
+
+/// Panics unless `v` was made by the tape with identity `id`.
+#[track_caller]
+fn check_tape(id: TapeId, v: Var) {
+    assert!(
+        v.1 == id,
+        "Var {} belongs to another tape (tape {} used with a Var of tape {})",
+        v.0,
+        id.0,
+        (v.1).0
+    );
 }
 
 /// Numerical failures of tape operations.
@@ -133,16 +160,28 @@ enum Op {
 /// let grads = tape.backward(loss);
 /// assert_eq!(grads.get(x).unwrap().as_slice(), &[2.0, 4.0, 6.0, 8.0]);
 /// ```
-#[derive(Default)]
 pub struct Tape {
+    id: TapeId,
     ops: Vec<Op>,
     values: Vec<Matrix>,
     needs_grad: Vec<bool>,
 }
 
+impl Default for Tape {
+    fn default() -> Self {
+        Self {
+            id: TapeId::fresh(),
+            ops: Vec::new(),
+            values: Vec::new(),
+            needs_grad: Vec::new(),
+        }
+    }
+}
+
 /// Gradients from one reverse sweep: ∂(seeded scalar)/∂node for every node the seeds reach.
 #[derive(Debug, Clone)]
 pub struct Gradients {
+    tape: TapeId,
     grads: Vec<Option<Matrix>>,
     shapes: Vec<(usize, usize)>,
 }
@@ -150,7 +189,12 @@ pub struct Gradients {
 impl Gradients {
     /// The gradient with respect to `var` (a leaf or any intermediate node that needs one), or
     /// `None` when the seeds do not depend on it.
+    ///
+    /// # Panics
+    /// If `var` is not a node of the tape these gradients came from.
+    #[track_caller]
     pub fn get(&self, var: Var) -> Option<&Matrix> {
+        check_tape(self.tape, var);
         self.grads.get(var.0).and_then(Option::as_ref)
     }
 
@@ -182,11 +226,12 @@ fn per_row_lu(
     d: usize,
     out: &mut Matrix,
     op: &'static str,
-    apply: impl Fn(&SmallLu, &mut [f64]),
+    apply: impl Fn(&Lu, &mut [f64]),
 ) -> Result<(), TapeError> {
+    let mut lu = Lu::new(&vec![0.0; d * d], d);
     for r in 0..a.rows() {
-        let lu = SmallLu::new(a.row(r), d);
-        if !lu.nonsingular {
+        lu.factor(a.row(r));
+        if !lu.is_nonsingular() {
             return Err(TapeError::SingularMatrix { op, row: r });
         }
         apply(&lu, out.row_mut(r));
@@ -230,15 +275,28 @@ impl Tape {
     /// If `v` is not a node of this tape.
     #[track_caller]
     pub fn value(&self, v: Var) -> &Matrix {
+        check_tape(self.id, v);
         &self.values[v.0]
     }
 
     /// Whether gradients flow to `v` (it is a leaf or depends on one).
+    ///
+    /// # Panics
+    /// If `v` is not a node of this tape.
+    #[track_caller]
     pub fn needs_grad(&self, v: Var) -> bool {
+        check_tape(self.id, v);
         self.needs_grad[v.0]
     }
 
+    /// Records a node computed from `parents`. Every op reads its arguments before recording,
+    /// so a `Var` of another tape is caught here before its result can be used (and earlier
+    /// by an index out of range when that tape is longer).
+    #[track_caller]
     fn push(&mut self, op: Op, value: Matrix, parents: &[Var]) -> Var {
+        for &p in parents {
+            check_tape(self.id, p);
+        }
         let needs = parents.iter().any(|p| self.needs_grad[p.0]);
         self.push_flag(op, value, needs)
     }
@@ -247,7 +305,7 @@ impl Tape {
         self.ops.push(op);
         self.values.push(value);
         self.needs_grad.push(needs);
-        Var(self.ops.len() - 1)
+        Var(self.ops.len() - 1, self.id)
     }
 
     /// A constant input (no gradient).
@@ -825,14 +883,14 @@ impl Tape {
 
     fn small_dim(&self, a: Var, op: &str) -> usize {
         let c = self.values[a.0].cols();
-        square_dim(c).unwrap_or_else(|| panic!("{op}: {c} columns are not d·d with d ≤ 7"))
+        square_dim(c).unwrap_or_else(|| panic!("{op}: {c} columns are not d·d"))
     }
 
     /// Per-row matrix–vector product: row b of the result is A_b x_b, where row b of `a`
     /// (`B × d²`) holds A_b row-major and `x` is `B × d`.
     ///
     /// # Panics
-    /// On a shape mismatch or d > 7.
+    /// On a shape mismatch or columns that are not a square d².
     #[track_caller]
     pub fn rows_matvec(&mut self, a: Var, x: Var) -> Var {
         let d = self.small_dim(a, "rows_matvec");
@@ -859,7 +917,7 @@ impl Tape {
     /// [`TapeError::SingularMatrix`] if some A_b has a zero pivot or the solution is not finite.
     ///
     /// # Panics
-    /// On a shape mismatch or d > 7.
+    /// On a shape mismatch or columns that are not a square d².
     #[track_caller]
     pub fn rows_solve(&mut self, a: Var, b: Var) -> Result<Var, TapeError> {
         let d = self.small_dim(a, "rows_solve");
@@ -883,7 +941,7 @@ impl Tape {
     /// [`TapeError::SingularMatrix`] if some A_b has a zero pivot or a non-finite inverse.
     ///
     /// # Panics
-    /// If d > 7 (the columns are not a square d²).
+    /// If the columns are not a square d².
     #[track_caller]
     pub fn rows_inverse(&mut self, a: Var) -> Result<Var, TapeError> {
         let d = self.small_dim(a, "rows_inverse");
@@ -905,7 +963,7 @@ impl Tape {
         let am = &self.values[a.0];
         let mut v = Matrix::zeros(am.rows(), d * d);
         for r in 0..am.rows() {
-            transpose_small(am.row(r), v.row_mut(r), d);
+            transpose_into(am.row(r), d, v.row_mut(r));
         }
         self.push(Op::RowsTranspose(a), v, &[a])
     }
@@ -919,8 +977,12 @@ impl Tape {
     pub fn rows_det(&mut self, a: Var) -> Var {
         let d = self.small_dim(a, "rows_det");
         let am = &self.values[a.0];
+        let mut lu = Lu::new(&vec![0.0; d * d], d);
         let data = (0..am.rows())
-            .map(|r| SmallLu::new(am.row(r), d).det())
+            .map(|r| {
+                lu.factor(am.row(r));
+                lu.det()
+            })
             .collect();
         let v = Matrix::from_vec(am.rows(), 1, data);
         self.push(Op::RowsDet(a), v, &[a])
@@ -938,8 +1000,10 @@ impl Tape {
         let d = self.small_dim(a, "rows_logdet");
         let am = &self.values[a.0];
         let mut data = Vec::with_capacity(am.rows());
+        let mut lu = Lu::new(&vec![0.0; d * d], d);
         for r in 0..am.rows() {
-            let l = SmallLu::new(am.row(r), d).log_abs_det();
+            lu.factor(am.row(r));
+            let l = lu.log_abs_det();
             if !l.is_finite() {
                 return Err(TapeError::SingularMatrix {
                     op: "rows_logdet",
@@ -958,6 +1022,7 @@ impl Tape {
     /// If `loss` is not `1 × 1`.
     #[track_caller]
     pub fn backward(&self, loss: Var) -> Gradients {
+        check_tape(self.id, loss);
         assert_eq!(
             self.values[loss.0].shape(),
             (1, 1),
@@ -979,6 +1044,7 @@ impl Tape {
         let mut grads: Vec<Option<Matrix>> = vec![None; n];
         let mut top = 0;
         for (v, s) in seeds {
+            check_tape(self.id, *v);
             assert_eq!(
                 self.values[v.0].shape(),
                 s.shape(),
@@ -1000,6 +1066,7 @@ impl Tape {
             grads[i] = Some(g);
         }
         Gradients {
+            tape: self.id,
             grads,
             shapes: self.values.iter().map(Matrix::shape).collect(),
         }
@@ -1345,8 +1412,9 @@ impl Tape {
                 let am = &val[a.0];
                 let d = out.cols();
                 let mut lam = Matrix::zeros(am.rows(), d);
+                let mut lu = Lu::new(&vec![0.0; d * d], d);
                 for r in 0..am.rows() {
-                    let lu = SmallLu::new(am.row(r), d);
+                    lu.factor(am.row(r));
                     lam.row_mut(r).copy_from_slice(g.row(r));
                     lu.solve_transpose_in_place(lam.row_mut(r));
                 }
@@ -1368,9 +1436,9 @@ impl Tape {
             Op::RowsTranspose(a) => {
                 if let Some(ga) = self.slot(grads, *a) {
                     let d = square_dim(g.cols()).unwrap_or(0);
-                    let mut t = [0.0; 49];
+                    let mut t = vec![0.0; d * d];
                     for r in 0..g.rows() {
-                        transpose_small(g.row(r), &mut t[..d * d], d);
+                        transpose_into(g.row(r), d, &mut t);
                         ga.row_mut(r)
                             .iter_mut()
                             .zip(&t[..d * d])
@@ -1382,7 +1450,7 @@ impl Tape {
                 // Y = A⁻¹:  ḡ_A = −Yᵀ ḡ_Y Yᵀ.
                 if let Some(ga) = self.slot(grads, *a) {
                     let d = square_dim(out.cols()).unwrap_or(0);
-                    let mut tmp = [0.0; 49];
+                    let mut tmp = vec![0.0; d * d];
                     for r in 0..out.rows() {
                         let (y, gr) = (out.row(r), g.row(r));
                         // tmp = Yᵀ G
@@ -1407,12 +1475,13 @@ impl Tape {
                 if let Some(ga) = self.slot(grads, *a) {
                     let am = &val[a.0];
                     let d = square_dim(am.cols()).unwrap_or(0);
-                    let mut m = [0.0; 49];
+                    let mut m = vec![0.0; d * d];
+                    let mut lu = Lu::new(&m, d);
                     for r in 0..am.rows() {
-                        let lu = SmallLu::new(am.row(r), d);
+                        lu.factor(am.row(r));
                         let gr = g.as_slice()[r];
                         let scale = if is_log { gr } else { gr * lu.det() };
-                        if lu.nonsingular {
+                        if lu.is_nonsingular() {
                             lu.inverse_into(&mut m[..d * d]);
                             let gar = ga.row_mut(r);
                             for i in 0..d {
@@ -1440,14 +1509,6 @@ fn row_stats(row: &[f64], eps: f64) -> (f64, f64) {
     let mu = row.iter().sum::<f64>() / n;
     let var = row.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / n;
     (mu, 1.0 / (var + eps).sqrt())
-}
-
-fn transpose_small(src: &[f64], dst: &mut [f64], d: usize) {
-    for i in 0..d {
-        for j in 0..d {
-            dst[j * d + i] = src[i * d + j];
-        }
-    }
 }
 
 /// `dst ← src` for a fresh slot (`Accum::Replace`), `dst += src` otherwise.

@@ -4,4 +4,5 @@ mod common;
 mod network_grads;
 mod ops_grad;
 mod paths;
+mod safety;
 mod training;

@@ -6,6 +6,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
+use diffeo_ds::neural_field::dense::{Complex, Lu, eigenvalues2, eigenvector2};
 use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{Flow, Integration, JacobianMode, SavedModel};
@@ -357,42 +358,8 @@ fn write_rows(out: &std::path::Path, field: &str, n: usize, rows: &[Row]) -> Res
     Ok(())
 }
 
-/// Eigenvalues of a 2 × 2 matrix [a b; c d] as complex pairs (re, im), larger real part first.
-fn eig2(m: &[f64]) -> [(f64, f64); 2] {
-    let (a, d) = (m[0], m[3]);
-    let tr = a + d;
-    let det = a * d - m[1] * m[2];
-    let disc = tr * tr / 4.0 - det;
-    if disc >= 0.0 {
-        let s = disc.sqrt();
-        [(tr / 2.0 + s, 0.0), (tr / 2.0 - s, 0.0)]
-    } else {
-        let s = (-disc).sqrt();
-        [(tr / 2.0, s), (tr / 2.0, -s)]
-    }
-}
-
-/// A unit eigenvector (complex components (re, im)) of [a b; c d] for eigenvalue λ.
-fn eigvec2(m: &[f64], l: (f64, f64)) -> [(f64, f64); 2] {
-    // (A − λI) v = 0: v = (b, λ − a) or (λ − d, c), whichever is larger.
-    let v1 = [(m[1], 0.0), (l.0 - m[0], l.1)];
-    let v2 = [(l.0 - m[3], l.1), (m[2], 0.0)];
-    let norm = |v: &[(f64, f64); 2]| {
-        (v[0].0.powi(2) + v[0].1.powi(2) + v[1].0.powi(2) + v[1].1.powi(2)).sqrt()
-    };
-    let (v, n) = if norm(&v1) >= norm(&v2) {
-        (v1, norm(&v1))
-    } else {
-        (v2, norm(&v2))
-    };
-    if n == 0.0 {
-        return [(1.0, 0.0), (0.0, 0.0)];
-    }
-    [(v[0].0 / n, v[0].1 / n), (v[1].0 / n, v[1].1 / n)]
-}
-
 /// 1 − |⟨u, v⟩| for unit complex vectors (0 when they span the same line).
-fn vec_discrepancy(u: &[(f64, f64); 2], v: &[(f64, f64); 2]) -> f64 {
+fn vec_discrepancy(u: &[Complex; 2], v: &[Complex; 2]) -> f64 {
     // ⟨u, v⟩ = Σ conj(u_i) v_i
     let (mut re, mut im) = (0.0, 0.0);
     for i in 0..2 {
@@ -400,11 +367,6 @@ fn vec_discrepancy(u: &[(f64, f64); 2], v: &[(f64, f64); 2]) -> f64 {
         im += u[i].0 * v[i].1 - u[i].1 * v[i].0;
     }
     (1.0 - re.hypot(im)).max(0.0)
-}
-
-fn inv2(m: &[f64]) -> [f64; 4] {
-    let det = m[0] * m[3] - m[1] * m[2];
-    [m[3] / det, -m[1] / det, -m[2] / det, m[0] / det]
 }
 
 #[derive(Serialize)]
@@ -455,14 +417,18 @@ fn jacobian_ablation(flow: &Flow, xs: &[f64], out: &std::path::Path, field: &str
     let t_var = t.elapsed().as_secs_f64() / n as f64;
     let (mut ev, mut evec, mut mat) = (Vec::new(), Vec::new(), Vec::new());
     for ((_, k), jv) in auto.iter().zip(&var) {
-        let ja = inv2(k);
-        let (la, lv) = (eig2(&ja), eig2(jv));
+        let mut ja = [0.0; 4];
+        Lu::new(k, 2).inverse_into(&mut ja);
+        let (la, lv) = (eigenvalues2(&ja), eigenvalues2(jv));
         let mut worst_l: f64 = 0.0;
         let mut worst_v: f64 = 0.0;
         for i in 0..2 {
             let rel = (la[i].0 - lv[i].0).hypot(la[i].1 - lv[i].1) / la[i].0.hypot(la[i].1);
             worst_l = worst_l.max(rel);
-            worst_v = worst_v.max(vec_discrepancy(&eigvec2(&ja, la[i]), &eigvec2(jv, lv[i])));
+            worst_v = worst_v.max(vec_discrepancy(
+                &eigenvector2(&ja, la[i]),
+                &eigenvector2(jv, lv[i]),
+            ));
         }
         let num: f64 = ja
             .iter()

@@ -87,16 +87,11 @@ struct Trial {
     run: compare::MethodRun,
 }
 
-/// Mean and sample standard deviation.
+/// Mean and standard deviation, by the project's one convention: the population standard
+/// deviation of [`eval_metrics::summarize`] (NumPy's default, `ddof = 0`). NaN for an empty
+/// or non-finite sample.
 fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let s = if v.len() > 1 {
-        (v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0)).sqrt()
-    } else {
-        0.0
-    };
-    (m, s)
+    eval_metrics::summarize(v).map_or((f64::NAN, f64::NAN), |s| (s.mean, s.std))
 }
 
 /// Parses a comma-separated list, dropping repeats and keeping the order of `all`.
