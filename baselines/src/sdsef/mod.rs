@@ -41,13 +41,17 @@
 
 use std::f64::consts::{FRAC_PI_2, TAU};
 
-use neural_field::{Activation, Adam, AdamConfig, Matrix, Tape, Var, clip_grad_norm};
+use neural_field::Activation;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::demo::{Demonstration, MotionModel, check_rollout_args};
+use crate::demo::{MotionModel, check_rollout_args};
 use crate::error::BaselineError;
+
+mod training;
+
+pub use training::{FitReport, TrainingData, fit_sdsef};
 
 /// Architecture and training settings of SDS-EF. The defaults are the official release's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -141,66 +145,6 @@ impl SdsEfConfig {
         }
         Ok(())
     }
-}
-
-/// Training samples (x, ẋ) flattened row-major, `N × d` each.
-#[derive(Clone, Debug, PartialEq)]
-pub struct TrainingData {
-    dim: usize,
-    positions: Vec<f64>,
-    velocities: Vec<f64>,
-}
-
-impl TrainingData {
-    /// Concatenates demonstrations.
-    ///
-    /// # Errors
-    /// [`BaselineError::InvalidArgument`] if there is no demonstration,
-    /// [`BaselineError::InvalidDemo`] for a malformed one.
-    pub fn from_demos(demos: &[Demonstration<'_>], dim: usize) -> Result<Self, BaselineError> {
-        if demos.is_empty() {
-            return Err(BaselineError::InvalidArgument("no demonstrations".into()));
-        }
-        let (mut positions, mut velocities) = (Vec::new(), Vec::new());
-        for (n, d) in demos.iter().enumerate() {
-            d.check(dim, n, 1)?;
-            positions.extend_from_slice(d.positions);
-            velocities.extend_from_slice(d.velocities);
-        }
-        Ok(Self {
-            dim,
-            positions,
-            velocities,
-        })
-    }
-
-    /// Number of samples N.
-    pub fn len(&self) -> usize {
-        self.positions.len() / self.dim
-    }
-
-    /// True when there is no sample.
-    pub fn is_empty(&self) -> bool {
-        self.positions.is_empty()
-    }
-}
-
-/// What a training run did.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FitReport {
-    /// Loss before each epoch's step, and after the last step: `losses[0]` is the initial loss
-    /// and a run without early stop has `epochs + 1` entries.
-    pub losses: Vec<f64>,
-    /// The lowest loss seen (the kept parameters' loss).
-    pub best_loss: f64,
-    /// The epoch whose parameters were kept.
-    pub best_epoch: usize,
-    /// Whether training stopped on the patience rule before `epochs`.
-    pub stopped_early: bool,
-    /// Whether training stopped because a loss or gradient was not finite.
-    pub stopped_nonfinite: bool,
-    /// Whether training stopped because the wall-clock budget ran out.
-    pub stopped_budget: bool,
 }
 
 /// A trained (or freshly initialised) SDS-EF model.
@@ -532,280 +476,6 @@ impl SdsEf {
         }
         Ok(yd)
     }
-
-    /// Puts ψ on `tape` for the rows of `x` (`R × d`) with d forward tangents seeded with the
-    /// unit vectors: returns ψ(x) (`R × d`) and the columns ∂ψ/∂x_j (`R × d` each).
-    fn psi_tape(&self, tape: &mut Tape, leaves: &[Var], x: Var) -> (Var, Vec<Var>) {
-        let (d, f) = (self.dim, self.config.features);
-        let r = tape.value(x).rows();
-        let mut parts = vec![x];
-        for j in 0..d {
-            let mut e = Matrix::zeros(r, d);
-            (0..r).for_each(|b| e.set(b, j, 1.0));
-            parts.push(tape.constant(e));
-        }
-        let mut s = tape.stack_rows(&parts);
-        for k in 0..self.config.blocks {
-            let m = tape.constant(Matrix::from_vec(
-                1,
-                d,
-                (0..d).map(|i| self.mask(k, i)).collect(),
-            ));
-            let om = tape.constant(Matrix::from_vec(
-                1,
-                d,
-                (0..d).map(|i| 1.0 - self.mask(k, i)).collect(),
-            ));
-            let u = tape.mul_row(s, m);
-            let mut outs = [u, u];
-            for (which, out) in outs.iter_mut().enumerate() {
-                let net = 2 * k + which;
-                let omega_t = tape.constant(Matrix::from_slice(f, d, &self.omega[net]).transpose());
-                let phase = tape.constant(Matrix::from_slice(1, f, &self.phase[net]));
-                let z = tape.linear(u, omega_t, phase, r);
-                let a = tape.activation_jvp(z, Activation::Sin, r);
-                let o = tape.matmul(a, leaves[net]);
-                *out = tape.mul_row(o, om);
-            }
-            let [so, to] = outs;
-            let s0 = tape.slice_rows(so, 0, r);
-            let e = tape.exp(s0);
-            let x0 = tape.slice_rows(s, 0, r);
-            let p = tape.mul(x0, e);
-            let t0 = tape.slice_rows(to, 0, r);
-            let mut next = vec![tape.add(p, t0)];
-            for j in 1..=d {
-                let xj = tape.slice_rows(s, j * r, r);
-                let a = tape.mul(xj, e);
-                let sj = tape.slice_rows(so, j * r, r);
-                let b = tape.mul(p, sj);
-                let tj = tape.slice_rows(to, j * r, r);
-                next.push(tape.lincomb(None, &[(1.0, a), (1.0, b), (1.0, tj)]));
-            }
-            s = tape.stack_rows(&next);
-        }
-        let y = tape.slice_rows(s, 0, r);
-        let cols = (1..=d).map(|j| tape.slice_rows(s, j * r, r)).collect();
-        (y, cols)
-    }
-
-    /// The parameter leaves: one per coupling net (`features × d`), then weight and bias of
-    /// each speed layer.
-    fn leaves(&self, tape: &mut Tape) -> Vec<Var> {
-        let (d, f) = (self.dim, self.config.features);
-        let mut out = Vec::new();
-        let mut off = 0;
-        for _ in 0..2 * self.config.blocks {
-            out.push(tape.leaf(Matrix::from_slice(f, d, &self.params[off..off + f * d])));
-            off += f * d;
-        }
-        for (fan_in, fan_out) in speed_layers(d, &self.config) {
-            out.push(tape.leaf(Matrix::from_slice(
-                fan_in,
-                fan_out,
-                &self.params[off..off + fan_in * fan_out],
-            )));
-            off += fan_in * fan_out;
-            out.push(tape.leaf(Matrix::from_slice(
-                1,
-                fan_out,
-                &self.params[off..off + fan_out],
-            )));
-            off += fan_out;
-        }
-        out
-    }
-
-    /// The Huber loss Σ over one chunk of rows and its parameter gradient, accumulated.
-    fn chunk_loss(&self, x: &[f64], v: &[f64], grad: &mut [f64]) -> Result<f64, BaselineError> {
-        let d = self.dim;
-        let b = x.len() / d;
-        let mut tape = Tape::new();
-        let leaves = self.leaves(&mut tape);
-        let mut rows = x.to_vec();
-        rows.extend_from_slice(&self.goal);
-        let xa = tape.constant(Matrix::from_vec(b + 1, d, rows));
-        let (y, cols) = self.psi_tape(&mut tape, &leaves, xa);
-        let ystar = tape.slice_rows(y, b, 1);
-        let neg_ystar = tape.scale(ystar, -1.0);
-        let yb = tape.slice_rows(y, 0, b);
-        let diff = tape.add_bias(yb, neg_ystar);
-        let sq = tape.square(diff);
-        let n2 = tape.row_sum(sq);
-        let eps = self.config.eps;
-        let n2e = tape.affine(n2, 1.0, eps * eps);
-        let inv = tape.powf(n2e, -0.5)?;
-        let unit = tape.scale_rows(diff, inv);
-        let yd = tape.scale(unit, -1.0);
-        let mut jparts = Vec::with_capacity(d * d);
-        let colb: Vec<Var> = cols.iter().map(|&c| tape.slice_rows(c, 0, b)).collect();
-        for i in 0..d {
-            for &c in &colb {
-                jparts.push(tape.slice_cols(c, i, 1));
-            }
-        }
-        let jac = tape.stack_cols(&jparts);
-        let xhat = tape.rows_solve(jac, yd)?;
-        let mut h = tape.constant(Matrix::from_slice(b, d, x));
-        let n_layers = self.config.speed_hidden_layers + 1;
-        for l in 0..n_layers {
-            let z = tape.linear(
-                h,
-                leaves[2 * self.config.blocks + 2 * l],
-                leaves[2 * self.config.blocks + 2 * l + 1],
-                b,
-            );
-            h = if l + 1 < n_layers {
-                tape.activation(z, self.config.speed_activation)
-            } else {
-                z
-            };
-        }
-        let sp = tape.exp(h);
-        let sp = tape.affine(sp, 1.0, eps);
-        let xd = tape.scale_rows(xhat, sp);
-        let target = tape.constant(Matrix::from_slice(b, d, v));
-        let r = tape.sub(xd, target);
-        let beta = self.config.huber_beta;
-        let mut loss = 0.0;
-        let mut seed = Matrix::zeros(b, d);
-        for (s, &ri) in seed.as_mut_slice().iter_mut().zip(tape.value(r).as_slice()) {
-            loss += huber(ri, beta);
-            *s = (ri / beta).clamp(-1.0, 1.0);
-        }
-        let grads = tape.backward_seeded(&[(r, seed)]);
-        let mut off = 0;
-        for &l in &leaves {
-            let g = grads.get_or_zeros(l);
-            grad[off..off + g.len()]
-                .iter_mut()
-                .zip(g.as_slice())
-                .for_each(|(a, b)| *a += b);
-            off += g.len();
-        }
-        Ok(loss)
-    }
-
-    /// The training loss (mean smooth-L1 over all N·d velocity coordinates) and its gradient
-    /// with respect to [`SdsEf::params`] (weight decay not included).
-    ///
-    /// # Errors
-    /// [`BaselineError::InvalidArgument`] if the data's dimension differs; a tape failure.
-    pub fn loss_and_gradient(&self, data: &TrainingData) -> Result<(f64, Vec<f64>), BaselineError> {
-        let d = self.dim;
-        if data.dim != d {
-            return Err(BaselineError::InvalidArgument(format!(
-                "data of dimension {} for a model of dimension {d}",
-                data.dim
-            )));
-        }
-        let mut grad = vec![0.0; self.params.len()];
-        let mut loss = 0.0;
-        // Samples at x* exactly: f(x*) = 0 independently of the parameters.
-        let (mut xs, mut vs) = (Vec::new(), Vec::new());
-        for (x, v) in data
-            .positions
-            .chunks_exact(d)
-            .zip(data.velocities.chunks_exact(d))
-        {
-            if x.iter()
-                .zip(&self.goal)
-                .all(|(a, b)| a.to_bits() == b.to_bits())
-            {
-                loss += v
-                    .iter()
-                    .map(|&vi| huber(-vi, self.config.huber_beta))
-                    .sum::<f64>();
-            } else {
-                xs.extend_from_slice(x);
-                vs.extend_from_slice(v);
-            }
-        }
-        let rows = self.config.chunk_rows * d;
-        for (xc, vc) in xs.chunks(rows).zip(vs.chunks(rows)) {
-            loss += self.chunk_loss(xc, vc, &mut grad)?;
-        }
-        let count = (data.len() * d) as f64;
-        grad.iter_mut().for_each(|g| *g /= count);
-        Ok((loss / count, grad))
-    }
-
-    /// Trains on `data` with Adam (see the module docs); keeps the parameters of the lowest loss.
-    ///
-    /// # Errors
-    /// [`BaselineError::InvalidArgument`] for data of the wrong dimension or empty data;
-    /// [`BaselineError::Numerical`] if the initial loss is not finite. Later non-finite losses
-    /// stop training (reported in [`FitReport::stopped_nonfinite`]).
-    pub fn train(&mut self, data: &TrainingData) -> Result<FitReport, BaselineError> {
-        if data.is_empty() {
-            return Err(BaselineError::InvalidArgument("no training samples".into()));
-        }
-        let c = self.config;
-        let mut adam = Adam::new(AdamConfig {
-            lr: c.lr,
-            weight_decay: 0.0,
-            ..AdamConfig::default()
-        });
-        let mut report = FitReport {
-            losses: Vec::new(),
-            best_loss: f64::INFINITY,
-            best_epoch: 0,
-            stopped_early: false,
-            stopped_nonfinite: false,
-            stopped_budget: false,
-        };
-        let started = std::time::Instant::now();
-        let mut best = self.params.clone();
-        let mut params = self.params.clone();
-        for epoch in 0..=c.epochs {
-            let step = self.loss_and_gradient(data);
-            let (loss, mut grad) = match step {
-                Ok(v) if v.0.is_finite() && v.1.iter().all(|g| g.is_finite()) => v,
-                Ok(_) | Err(BaselineError::Tape(_)) | Err(BaselineError::Numerical(_))
-                    if epoch > 0 =>
-                {
-                    report.stopped_nonfinite = true;
-                    break;
-                }
-                Ok(_) => {
-                    return Err(BaselineError::Numerical(
-                        "initial loss or gradient is not finite".into(),
-                    ));
-                }
-                Err(e) => return Err(e),
-            };
-            report.losses.push(loss);
-            if loss < report.best_loss {
-                report.best_loss = loss;
-                report.best_epoch = epoch;
-                best.copy_from_slice(&params);
-            } else if epoch - report.best_epoch >= c.patience {
-                report.stopped_early = true;
-                break;
-            }
-            if epoch == c.epochs {
-                break;
-            }
-            if c.budget_seconds
-                .is_some_and(|b| started.elapsed().as_secs_f64() >= b)
-            {
-                report.stopped_budget = true;
-                break;
-            }
-            grad.iter_mut()
-                .zip(&params)
-                .for_each(|(g, p)| *g += c.weight_decay * p);
-            clip_grad_norm(&mut grad, c.grad_clip);
-            adam.step(&mut params, &grad);
-            if params.iter().any(|p| !p.is_finite()) {
-                report.stopped_nonfinite = true;
-                break;
-            }
-            self.set_params(&params)?;
-        }
-        self.set_params(&best)?;
-        Ok(report)
-    }
 }
 
 /// (fan_in, fan_out) of each speed layer: d → width → … → width → 1.
@@ -814,15 +484,6 @@ fn speed_layers(dim: usize, c: &SdsEfConfig) -> Vec<(usize, usize)> {
     v.extend((1..c.speed_hidden_layers).map(|_| (c.speed_width, c.speed_width)));
     v.push((c.speed_width, 1));
     v
-}
-
-/// Smooth L1: ½ r²/β for |r| < β, |r| − ½β otherwise.
-fn huber(r: f64, beta: f64) -> f64 {
-    if r.abs() < beta {
-        0.5 * r * r / beta
-    } else {
-        r.abs() - 0.5 * beta
-    }
 }
 
 impl MotionModel for SdsEf {
@@ -844,20 +505,4 @@ impl MotionModel for SdsEf {
         }
         Ok(out)
     }
-}
-
-/// Builds a model with target `goal` and trains it on the demonstrations.
-///
-/// # Errors
-/// As [`SdsEf::new`], [`TrainingData::from_demos`] and [`SdsEf::train`].
-pub fn fit_sdsef(
-    demos: &[Demonstration<'_>],
-    dim: usize,
-    goal: &[f64],
-    config: &SdsEfConfig,
-) -> Result<(SdsEf, FitReport), BaselineError> {
-    let data = TrainingData::from_demos(demos, dim)?;
-    let mut model = SdsEf::new(dim, goal, config)?;
-    let report = model.train(&data)?;
-    Ok((model, report))
 }

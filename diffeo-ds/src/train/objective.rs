@@ -1,0 +1,254 @@
+//! The training objective: the velocity loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² and its exact gradient
+//! through both solves, sharded over threads, plus the optional trajectory term.
+
+use neural_field::Matrix;
+use ode_solvers::Tableau;
+use rayon::prelude::*;
+
+use crate::ds::{DiffeoDs, JacobianMode};
+use crate::flow::check_batch;
+use crate::integration::Direction;
+use crate::tape_flow::Segment;
+use crate::trajectory::trajectory_loss_and_gradient;
+use crate::{DsError, Integration};
+
+use super::{TrainConfig, TrainingData};
+
+/// The training loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² evaluated on the f64 path with `mode`.
+///
+/// # Errors
+/// As [`DiffeoDs::velocities`]; a dimension that differs from the model's.
+pub fn loss(ds: &DiffeoDs, data: &TrainingData, mode: JacobianMode) -> Result<f64, DsError> {
+    check_dim(ds, data)?;
+    let f = ds.velocities(data.positions(), mode)?;
+    let sq: f64 = f
+        .iter()
+        .zip(data.velocities())
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum();
+    Ok(sq / data.len() as f64)
+}
+
+pub(super) fn check_dim(ds: &DiffeoDs, data: &TrainingData) -> Result<(), DsError> {
+    if data.dim() != ds.dim() {
+        return Err(DsError::DimensionMismatch {
+            what: "training data dimension",
+            expected: ds.dim(),
+            got: data.dim(),
+        });
+    }
+    Ok(())
+}
+
+/// Bytes of step tapes one gradient evaluation may keep alive for its reverse sweep, shared by
+/// its shards (each segment of a shard gets its share); beyond this, steps are recomputed one
+/// at a time, so memory stays bounded whatever the batch and step count.
+const TAPE_BUDGET_BYTES: usize = 512 << 20;
+
+/// The loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² with f from the `Tangent` construction, and its exact
+/// gradient with respect to the network's flat parameter vector (single-threaded).
+///
+/// Positions and velocities are M × d row-major. y* = φ_1⁻¹(x*) is recomputed on the tape
+/// (it depends on the parameters), so the loss does not need a refreshed latent target.
+///
+/// # Errors
+/// [`DsError::InvalidConfig`] for adaptive integration or an empty batch; dimension
+/// mismatches; a non-finite loss or gradient ([`DsError::NonFinite`]).
+pub fn loss_and_gradient(
+    ds: &DiffeoDs,
+    positions: &[f64],
+    velocities: &[f64],
+) -> Result<(f64, Vec<f64>), DsError> {
+    loss_and_gradient_sharded(ds, positions, velocities, 1)
+}
+
+/// [`loss_and_gradient`] with the batch split into `shards` contiguous pieces computed on as
+/// many threads. The loss is a sum over points, and each shard carries its own copy of the
+/// y* solve, so the shard gradients add up to the full one exactly (up to the order of the
+/// floating-point sums, which depends only on `shards`: results are reproducible bit for bit
+/// for a given shard count).
+///
+/// # Errors
+/// As [`loss_and_gradient`].
+pub fn loss_and_gradient_sharded(
+    ds: &DiffeoDs,
+    positions: &[f64],
+    velocities: &[f64],
+    shards: usize,
+) -> Result<(f64, Vec<f64>), DsError> {
+    let d = ds.dim();
+    check_batch(positions, d)?;
+    if velocities.len() != positions.len() {
+        return Err(DsError::DimensionMismatch {
+            what: "velocities (as many as positions)",
+            expected: positions.len(),
+            got: velocities.len(),
+        });
+    }
+    let m = positions.len() / d;
+    if m == 0 {
+        return Err(DsError::InvalidConfig("empty batch".into()));
+    }
+    let Integration::Fixed { method, steps } = ds.flow().integration() else {
+        return Err(DsError::InvalidConfig(
+            "training needs fixed-step integration".into(),
+        ));
+    };
+    let tableau = method.tableau();
+    let shards = shards.clamp(1, m);
+    let bounds: Vec<(usize, usize)> = (0..shards)
+        .map(|i| (i * m / shards, (i + 1) * m / shards))
+        .collect();
+    let run = |&(a, b): &(usize, usize)| {
+        shard_loss_and_gradient(
+            ds,
+            &tableau,
+            steps,
+            &positions[a * d..b * d],
+            &velocities[a * d..b * d],
+            m,
+            TAPE_BUDGET_BYTES / shards,
+        )
+    };
+    // Shards run on rayon's persistent workers, not on threads spawned per call: the tape's
+    // buffer pool is per thread, and a fresh thread starts with an empty one (profiled: with
+    // spawned threads two shards were slower than one, the time going to page faults and
+    // zeroing fresh buffers).
+    let parts: Vec<Result<(f64, Vec<f64>), DsError>> = if shards == 1 {
+        bounds.iter().map(run).collect()
+    } else {
+        bounds.par_iter().map(run).collect()
+    };
+    let mut value = 0.0;
+    let mut grad = vec![0.0; ds.flow().field().num_params()];
+    for part in parts {
+        let (v, g) = part?;
+        value += v;
+        for (acc, gi) in grad.iter_mut().zip(g) {
+            *acc += gi;
+        }
+    }
+    if !value.is_finite() {
+        return Err(DsError::NonFinite {
+            what: "training loss",
+        });
+    }
+    if !grad.iter().all(|g| g.is_finite()) {
+        return Err(DsError::NonFinite {
+            what: "training gradient",
+        });
+    }
+    Ok((value, grad))
+}
+
+/// One shard's share of the loss, (1/M) Σ_{k ∈ shard} ‖f(xₖ) − ẋₖ‖², and of its gradient.
+fn shard_loss_and_gradient(
+    ds: &DiffeoDs,
+    tableau: &Tableau,
+    steps: usize,
+    positions: &[f64],
+    velocities: &[f64],
+    m_total: usize,
+    tape_budget: usize,
+) -> Result<(f64, Vec<f64>), DsError> {
+    let d = ds.dim();
+    let m = positions.len() / d;
+    let net = ds.flow().field();
+    let k = ds.latent().gain();
+
+    // 1. Backward solve of the shard with x* as an extra last row: [Y; y*] = φ_1⁻¹([X; x*]).
+    let mut stacked = positions.to_vec();
+    stacked.extend_from_slice(ds.target());
+    let back = Segment {
+        net,
+        pin: ds.flow().pin(),
+        tableau,
+        steps,
+        dir: Direction::Backward,
+    };
+    let back_points = back.run(vec![Matrix::from_vec(m + 1, d, stacked)], tape_budget);
+    let latent = &back_points.last()[0];
+    let y_star = latent.row(m).to_vec();
+
+    // 2. Tangent start w₀ = f0(y) = −K (y − y*) row by row.
+    let ys = Matrix::from_slice(m, d, &latent.as_slice()[..m * d]);
+    let mut w0 = Matrix::zeros(m, d);
+    for b in 0..m {
+        ds.latent().velocity_into(ys.row(b), &y_star, w0.row_mut(b));
+    }
+
+    // 3. Forward solve of [z, w]: w₁ = J_1(y) f0(y) = f(x).
+    let fwd = Segment {
+        net,
+        pin: ds.flow().pin(),
+        tableau,
+        steps,
+        dir: Direction::Forward,
+    };
+    let fwd_points = fwd.run(vec![ys, w0], tape_budget);
+    let f = &fwd_points.last()[1];
+
+    // The shard's loss and its adjoint 2 (f − ẋ) / M.
+    let mut value = 0.0;
+    let mut adj_f = Matrix::zeros(m, d);
+    for ((a, fv), xv) in adj_f
+        .as_mut_slice()
+        .iter_mut()
+        .zip(f.as_slice())
+        .zip(velocities)
+    {
+        let r = fv - xv;
+        value += r * r;
+        *a = 2.0 * r / m_total as f64;
+    }
+    value /= m_total as f64;
+    if !value.is_finite() {
+        return Err(DsError::NonFinite {
+            what: "training loss",
+        });
+    }
+
+    let mut grad = vec![0.0; net.num_params()];
+    // 4. Back through the forward solve.
+    let adj_start = fwd.backprop(&fwd_points, vec![Matrix::zeros(m, d), adj_f], &mut grad);
+    let (adj_z0, adj_w0) = (&adj_start[0], &adj_start[1]);
+
+    // 5. Through w₀ = −(y − y*) Kᵀ: ∂/∂y = −a_w K, ∂/∂y* = Σ_rows a_w K.
+    let mut adj_latent = Matrix::zeros(m + 1, d);
+    for b in 0..m {
+        for j in 0..d {
+            let awk: f64 = (0..d).map(|i| adj_w0.get(b, i) * k[i * d + j]).sum();
+            adj_latent.set(b, j, adj_z0.get(b, j) - awk);
+            adj_latent.set(m, j, adj_latent.get(m, j) + awk);
+        }
+    }
+
+    // 6. Back through the backward solve (shard and target together).
+    back.backprop(&back_points, vec![adj_latent], &mut grad);
+    Ok((value, grad))
+}
+
+/// One step's objective: the velocity loss on (`xs`, `vs`), plus the weighted trajectory term
+/// at `trajectory_rows` when configured (computed beside the velocity shards on rayon's
+/// threads; the sum is in a fixed order, so the result does not depend on scheduling).
+pub(super) fn objective(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    xs: &[f64],
+    vs: &[f64],
+    trajectory_rows: Option<&[usize]>,
+    config: &TrainConfig,
+) -> Result<(f64, Vec<f64>), DsError> {
+    let velocity = || loss_and_gradient_sharded(ds, xs, vs, config.threads);
+    let (Some(rows), Some(term)) = (trajectory_rows, config.trajectory) else {
+        return velocity();
+    };
+    let (vel, traj) = rayon::join(velocity, || {
+        trajectory_loss_and_gradient(ds, data, rows, TAPE_BUDGET_BYTES / 4)
+    });
+    let ((value, mut grad), (t_value, t_grad)) = (vel?, traj?);
+    grad.iter_mut()
+        .zip(&t_grad)
+        .for_each(|(g, t)| *g += term.weight * t);
+    Ok((value + term.weight * t_value, grad))
+}
