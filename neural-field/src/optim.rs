@@ -115,38 +115,53 @@ pub fn clip_grad_norm(grad: &mut [f64], max_norm: f64) -> f64 {
     norm
 }
 
-/// A learning-rate schedule lr(step), step counted from 0.
+/// A learning-rate schedule over a run of `total` steps (counted from 0), as a multiple of the
+/// base rate, so that one schedule serves runs of any length. The one schedule type of the
+/// workspace: the ODE trainer and SDS-EF both use it.
+///
+/// ```
+/// use neural_field::LrSchedule;
+/// let cosine = LrSchedule::Cosine { final_fraction: 0.1 };
+/// assert_eq!(cosine.lr(1e-2, 0, 101), 1e-2);
+/// assert!((cosine.lr(1e-2, 100, 101) - 1e-3).abs() < 1e-18); // the last step
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum LrSchedule {
-    /// lr(k) = base.
+    /// The base rate throughout.
     Constant,
-    /// lr(k) = base · factor^⌊k / every⌋.
-    StepDecay {
+    /// Multiply by `factor` every `every` steps: base · factor^⌊k / every⌋.
+    Step {
         /// Steps between decays (≥ 1).
-        every: u64,
+        every: usize,
         /// Multiplier per decay.
         factor: f64,
     },
-    /// lr(k) = min + (base − min) (1 + cos(π min(k, total)/total)) / 2.
+    /// Cosine decay from the base rate to `final_fraction` × base at the last step:
+    /// f + (1 − f) (1 + cos(π min(k, T) / T)) / 2 times base, T = total − 1.
     Cosine {
-        /// Steps to reach `min_lr`.
-        total: u64,
-        /// Final learning rate.
-        min_lr: f64,
+        /// Fraction of the base rate reached at the end.
+        final_fraction: f64,
     },
 }
 
 impl LrSchedule {
-    /// The learning rate at `step` for base rate `base`.
-    pub fn lr(&self, base: f64, step: u64) -> f64 {
+    /// The multiplier of the base rate at `step` of a run of `total` steps.
+    pub fn factor(&self, step: usize, total: usize) -> f64 {
         match *self {
-            Self::Constant => base,
-            Self::StepDecay { every, factor } => base * factor.powi((step / every.max(1)) as i32),
-            Self::Cosine { total, min_lr } => {
-                let total = total.max(1);
-                let x = step.min(total) as f64 / total as f64;
-                min_lr + (base - min_lr) * 0.5 * (1.0 + (std::f64::consts::PI * x).cos())
+            Self::Constant => 1.0,
+            Self::Step { every, factor } => factor.powi((step / every.max(1)) as i32),
+            Self::Cosine { final_fraction } => {
+                let t = total.saturating_sub(1).max(1);
+                let x = step.min(t) as f64 / t as f64;
+                final_fraction
+                    + (1.0 - final_fraction) * 0.5 * (1.0 + (std::f64::consts::PI * x).cos())
             }
         }
+    }
+
+    /// The learning rate at `step` of a run of `total` steps for base rate `base`.
+    pub fn lr(&self, base: f64, step: usize, total: usize) -> f64 {
+        base * self.factor(step, total)
     }
 }

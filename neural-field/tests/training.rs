@@ -47,15 +47,14 @@ fn adam_drives_a_regression_loss_down_by_orders_of_magnitude() {
         ..AdamConfig::default()
     });
     let schedule = LrSchedule::Cosine {
-        total: 3000,
-        min_lr: 1e-4,
+        final_fraction: 1e-2,
     };
     let initial = loss_grad(&net).0;
     let mut params = net.params().to_vec();
     for step in 0..3000 {
         let (_, mut g) = loss_grad(&net);
         clip_grad_norm(&mut g, 10.0);
-        adam.config.lr = schedule.lr(1e-2, step);
+        adam.config.lr = schedule.lr(1e-2, step, 3001);
         adam.step(&mut params, &g);
         net.set_params(&params);
     }
@@ -76,19 +75,19 @@ fn clip_grad_norm_returns_the_pre_clip_norm_and_caps_it() {
 
 #[test]
 fn schedules_match_their_formulas() {
-    let s = LrSchedule::StepDecay {
+    let s = LrSchedule::Step {
         every: 10,
         factor: 0.5,
     };
-    assert!((s.lr(1.0, 9) - 1.0).abs() < 1e-15 && (s.lr(1.0, 25) - 0.25).abs() < 1e-15);
+    assert!((s.lr(1.0, 9, 100) - 1.0).abs() < 1e-15 && (s.lr(1.0, 25, 100) - 0.25).abs() < 1e-15);
+    // A run of 101 steps: T = 100.
     let c = LrSchedule::Cosine {
-        total: 100,
-        min_lr: 0.1,
+        final_fraction: 0.1,
     };
-    assert!((c.lr(1.0, 0) - 1.0).abs() < 1e-15);
-    assert!((c.lr(1.0, 50) - 0.55).abs() < 1e-12);
-    assert!((c.lr(1.0, 100) - 0.1).abs() < 1e-15 && (c.lr(1.0, 500) - 0.1).abs() < 1e-15);
-    assert!((LrSchedule::Constant.lr(0.3, 7) - 0.3).abs() < 1e-18);
+    assert!((c.lr(1.0, 0, 101) - 1.0).abs() < 1e-15);
+    assert!((c.lr(1.0, 50, 101) - 0.55).abs() < 1e-12);
+    assert!((c.lr(1.0, 100, 101) - 0.1).abs() < 1e-15 && (c.lr(1.0, 500, 101) - 0.1).abs() < 1e-15);
+    assert!((LrSchedule::Constant.lr(0.3, 7, 10) - 0.3).abs() < 1e-18);
 }
 
 #[test]

@@ -18,6 +18,7 @@
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::trajectory::TrajectoryLoss;
 use crate::{DsError, RolloutConfig};
+pub use neural_field::LrSchedule;
 use neural_field::{Adam, AdamConfig, clip_grad_norm};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -32,47 +33,6 @@ mod objective;
 pub use data::{DemoSpan, TrainingData};
 use objective::{check_dim, objective};
 pub use objective::{loss, loss_and_gradient, loss_and_gradient_sharded};
-
-/// Learning-rate schedule relative to the run: the multiplier of the base rate follows the run's
-/// length, so changing the iteration count keeps the shape (computed by `neural_field`'s
-/// schedules).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case")]
-pub enum LrSchedule {
-    /// The base rate throughout.
-    Constant,
-    /// Cosine decay from the base rate to `final_fraction` × base at the last iteration.
-    Cosine {
-        /// Fraction of the base rate reached at the end.
-        final_fraction: f64,
-    },
-    /// Multiply by `factor` every `every` iterations.
-    Step {
-        /// Interval in iterations.
-        every: usize,
-        /// Factor per interval.
-        factor: f64,
-    },
-}
-
-impl LrSchedule {
-    /// The multiplier of the base rate at iteration `it` of `total`.
-    pub fn factor(&self, it: usize, total: usize) -> f64 {
-        match *self {
-            LrSchedule::Constant => 1.0,
-            LrSchedule::Cosine { final_fraction } => neural_field::LrSchedule::Cosine {
-                total: total.saturating_sub(1) as u64,
-                min_lr: final_fraction,
-            }
-            .lr(1.0, it as u64),
-            LrSchedule::Step { every, factor } => neural_field::LrSchedule::StepDecay {
-                every: every as u64,
-                factor,
-            }
-            .lr(1.0, it as u64),
-        }
-    }
-}
 
 /// Which pairs each Adam step sees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
