@@ -200,7 +200,7 @@ impl Network {
     /// threads: true for layers of more than 2¹⁷ weights (ResNet 10 × 512), false for the
     /// small default networks. Such an evaluation runs on a rayon worker, moved there when
     /// called from another thread; a caller making many evaluations in a row (an ODE solve)
-    /// should move the whole loop once with [`on_worker`](crate::on_worker), since each move
+    /// should move the whole loop once with [`on_worker`], since each move
     /// blocks the calling thread on a wake-up.
     pub fn splits_layers(&self) -> bool {
         weight_indices(&self.layers)

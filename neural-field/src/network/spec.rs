@@ -53,7 +53,7 @@ pub enum Init {
 pub struct SpectralNorm {
     /// The per-layer bound c > 0 on σ̂.
     pub coefficient: f64,
-    /// Power-iteration steps per [`Network::update_spectral_norm`] call (≥ 1).
+    /// Power-iteration steps per [`Network::update_spectral_norm`](super::Network::update_spectral_norm) call (≥ 1).
     pub iterations: usize,
 }
 
