@@ -107,8 +107,11 @@ impl Tape {
                 }
             }
             Op::ActJvp { a, rows, derivs } => {
-                if let Some(ga) = self.slot(grads, *a) {
+                // Usually the first and only contribution to ḡ_Z (a pre-activation feeds one
+                // activation): then the slot is written, not zeroed and accumulated into.
+                if let Some((ga, accum)) = self.slot_whole(grads, *a) {
                     // ḡ_Z = ḡ₀ ⊙ σ′ + Σᵢ ḡᵢ ⊙ Żᵢ ⊙ σ″,  ḡ_Żᵢ = ḡᵢ ⊙ σ′.
+                    let fresh = matches!(accum, Accum::Replace);
                     let src = val[a.0].as_slice();
                     let gs = g.as_slice();
                     let bn = rows * val[a.0].cols();
@@ -117,7 +120,7 @@ impl Tape {
                     let (ga0, gat) = ga.split_at_mut(bn);
                     let (d1s, d2s) = derivs.as_slice().split_at(bn);
                     for ((o, gg), d1) in ga0.iter_mut().zip(&gs[..bn]).zip(d1s) {
-                        *o += gg * d1;
+                        *o = if fresh { gg * d1 } else { *o + gg * d1 };
                     }
                     for k in 1..blocks {
                         let gk = &gs[k * bn..(k + 1) * bn];
@@ -125,7 +128,11 @@ impl Tape {
                         let gak = &mut gat[(k - 1) * bn..k * bn];
                         for e in 0..bn {
                             ga0[e] += gk[e] * zk[e] * d2s[e];
-                            gak[e] += gk[e] * d1s[e];
+                            gak[e] = if fresh {
+                                gk[e] * d1s[e]
+                            } else {
+                                gak[e] + gk[e] * d1s[e]
+                            };
                         }
                     }
                 }
