@@ -15,11 +15,14 @@ use std::ops::ControlFlow;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use baselines::{Demonstration, DmpConfig, MotionModel, SdsEfConfig};
+use baselines::{Demonstration, DmpConfig, DmpScaling, MotionModel, SdsEfConfig};
+use clap::ValueEnum;
+use clap::builder::PossibleValue;
 use diffeo_ds::TerminationReason;
 use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
+use crate::names::Named;
 use crate::pipeline::{self, DemoMetrics};
 use crate::settings::TrainSettings;
 
@@ -55,19 +58,27 @@ impl MethodKind {
             MethodKind::Dmp => "DMP",
         }
     }
+}
 
-    /// Parses a command-line name (`diffeo` is accepted for `ode`).
-    ///
-    /// # Errors
-    /// An unknown name, listing the valid ones.
-    pub fn parse(name: &str) -> Result<Self> {
-        match name.trim().to_ascii_lowercase().as_str() {
-            "ode" | "diffeo" => Ok(MethodKind::Ode),
-            "sdsef" | "sds-ef" => Ok(MethodKind::SdsEf),
-            "dmp" => Ok(MethodKind::Dmp),
-            other => bail!("unknown method `{other}`; valid: ode, sdsef, dmp"),
-        }
+/// The command-line names ([`MethodKind::name`]); `diffeo` is accepted for `ode`, `sds-ef` for
+/// `sdsef`.
+impl ValueEnum for MethodKind {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
     }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        let aliases: &[&'static str] = match self {
+            MethodKind::Ode => &["diffeo"],
+            MethodKind::SdsEf => &["sds-ef"],
+            MethodKind::Dmp => &[],
+        };
+        Some(PossibleValue::new(self.name()).aliases(aliases.iter().copied()))
+    }
+}
+
+impl Named for MethodKind {
+    const KIND: &'static str = "method";
 }
 
 /// Which demonstrations train and which are rolled out and scored.
@@ -107,18 +118,6 @@ impl Protocol {
         }
     }
 
-    /// Parses a command-line name (`generalization` and the prefixes `repro`, `gen` too).
-    ///
-    /// # Errors
-    /// An unknown name, listing the valid ones.
-    pub fn parse(name: &str) -> Result<Self> {
-        match name.trim().to_ascii_lowercase().as_str() {
-            "reproduction" | "repro" => Ok(Protocol::Reproduction),
-            "generalisation" | "generalization" | "gen" => Ok(Protocol::Generalisation),
-            other => bail!("unknown protocol `{other}`; valid: reproduction, generalisation"),
-        }
-    }
-
     /// The training and evaluation demonstrations of `data`.
     ///
     /// # Errors
@@ -140,6 +139,26 @@ impl Protocol {
             }
         }
     }
+}
+
+/// The command-line names ([`Protocol::name`]); `repro`, `generalization` and `gen` are
+/// accepted too.
+impl ValueEnum for Protocol {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        let aliases: &[&'static str] = match self {
+            Protocol::Reproduction => &["repro"],
+            Protocol::Generalisation => &["generalization", "gen"],
+        };
+        Some(PossibleValue::new(self.name()).aliases(aliases.iter().copied()))
+    }
+}
+
+impl Named for Protocol {
+    const KIND: &'static str = "protocol";
 }
 
 /// How the raw LASA demonstrations become model data.
@@ -177,18 +196,21 @@ impl Preprocessing {
             Preprocessing::Official => "official",
         }
     }
+}
 
-    /// Parses a command-line name.
-    ///
-    /// # Errors
-    /// An unknown name, listing the valid ones.
-    pub fn parse(name: &str) -> Result<Self> {
-        match name.trim().to_ascii_lowercase().as_str() {
-            "project" => Ok(Preprocessing::Project),
-            "official" => Ok(Preprocessing::Official),
-            other => bail!("unknown preprocessing `{other}`; valid: project, official"),
-        }
+/// The command-line names ([`Preprocessing::name`]).
+impl ValueEnum for Preprocessing {
+    fn value_variants<'a>() -> &'a [Self] {
+        &[Preprocessing::Project, Preprocessing::Official]
     }
+
+    fn to_possible_value(&self) -> Option<PossibleValue> {
+        Some(PossibleValue::new(self.name()))
+    }
+}
+
+impl Named for Preprocessing {
+    const KIND: &'static str = "preprocessing";
 }
 
 /// One shape's demonstrations in model units and their common goal x*.
@@ -284,6 +306,70 @@ pub struct CompareSettings {
     pub sdsef: SdsEfConfig,
     /// DMP.
     pub dmp: DmpConfig,
+}
+
+/// The DMP forcing-term scaling of re-targeted rollouts by its command-line name (the
+/// `baselines` crate's [`DmpScaling`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum DmpScalingName {
+    /// [`DmpScaling::PerAxis`]: Ijspeert et al.'s k = (g − y₀) / (g_demo − y₀,demo) per axis.
+    PerAxis,
+    /// [`DmpScaling::Unscaled`]: k = 1, only the spring's goal moves.
+    Unscaled,
+}
+
+impl Named for DmpScalingName {
+    const KIND: &'static str = "DMP scaling";
+}
+
+impl From<DmpScalingName> for DmpScaling {
+    fn from(name: DmpScalingName) -> Self {
+        match name {
+            DmpScalingName::PerAxis => DmpScaling::PerAxis,
+            DmpScalingName::Unscaled => DmpScaling::Unscaled,
+        }
+    }
+}
+
+/// One method trained and evaluated on one (protocol, shape, seed), as `lasa-bench` saves it
+/// in `trials/` and `trials.json`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Trial {
+    /// The protocol.
+    pub protocol: Protocol,
+    /// The method.
+    pub method: MethodKind,
+    /// The shape's name.
+    pub shape: String,
+    /// The seed.
+    pub seed: u64,
+    /// The settings it was run with ([`trial_key`]).
+    pub key: String,
+    /// What the run produced.
+    #[serde(flatten)]
+    pub run: MethodRun,
+}
+
+/// What a saved trial must have been run with to be reused by `--resume`: the method's own
+/// settings and the preprocessing.
+pub fn trial_key(method: MethodKind, settings: &CompareSettings, pre: Preprocessing) -> String {
+    let own = match method {
+        MethodKind::Ode => settings.ode.to_toml(),
+        MethodKind::SdsEf => format!(
+            "{:?}; points_per_demo = {}",
+            settings.sdsef, settings.sdsef_points_per_demo
+        ),
+        MethodKind::Dmp => format!("{:?}", settings.dmp),
+    };
+    format!("preprocessing = {}; {own}", pre.key())
+}
+
+/// The trial saved at `path` if it was run with `key` (unreadable or stale files give none:
+/// they are recomputed).
+pub fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let trial: Trial = serde_json::from_str(&text).ok()?;
+    (trial.key == key).then_some(trial)
 }
 
 /// One method trained and scored on one shape, protocol and seed.

@@ -4,6 +4,7 @@
 
 mod cli;
 
+use clap::error::ErrorKind;
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -48,7 +49,17 @@ enum Command {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        // A value outside a fixed set of names is one line, like every other input error:
+        // clap's first line names the flag, the value and the valid names.
+        Err(e) if e.kind() == ErrorKind::ValueValidation => {
+            let text = e.render().to_string();
+            eprintln!("{}", text.lines().next().unwrap_or_default());
+            return ExitCode::from(2);
+        }
+        Err(e) => e.exit(),
+    };
     let result = match &cli.command {
         Command::Ode(args) => cli::ode::run(args),
         Command::Train(args) => cli::train::run(args),

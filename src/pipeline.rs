@@ -13,7 +13,7 @@ use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
 use crate::csv_table::CsvTable;
-use crate::settings::TrainSettings;
+use crate::settings::{MonitorKind, Sampling, TrainSettings};
 
 /// A shape's data in model (normalised) coordinates with its map back to millimetres.
 pub struct ShapeSet {
@@ -119,7 +119,7 @@ pub fn training_sets(train: &ShapeData, settings: &TrainSettings) -> Result<Trai
 /// # Errors
 /// Too many points for the demonstrations.
 pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<TrainingSets> {
-    if settings.sampling == "stratified" {
+    if settings.sampling()? == Sampling::Stratified {
         return Ok(TrainingSets {
             data: full,
             monitor: None,
@@ -128,7 +128,7 @@ pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<
     let sub = full.subsample_to(settings.points_per_demo)?;
     Ok(TrainingSets {
         data: sub,
-        monitor: (settings.monitor == "rollout").then_some(full),
+        monitor: (settings.monitor()? == MonitorKind::Rollout).then_some(full),
     })
 }
 
@@ -197,7 +197,7 @@ pub fn train_ds(
             &mut ds,
             &sets.data,
             sets.monitor.as_ref(),
-            &attempt.train_config(),
+            &attempt.train_config()?,
             &mut observer,
         )
         .context("training")?;

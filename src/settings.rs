@@ -6,16 +6,79 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use clap::ValueEnum;
 use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{Flow, Integration, LrSchedule, Minibatch, Monitor, TrainConfig, TrajectoryLoss};
 use serde::{Deserialize, Serialize};
 
+use crate::names::{self, NameParser, Named};
+
 /// Pairs per demonstration in the fixed subset the `loss` monitor evaluates.
 pub const MONITOR_POINTS_PER_DEMO: usize = 100;
 
-/// Names accepted for `architecture`.
-pub const ARCHITECTURES: [&str; 3] = ["mlp", "resnet", "resnet-ln"];
+/// The network shape of `architecture` (its layers and width are separate settings).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum ArchitectureKind {
+    /// A multilayer perceptron (alias `fc`).
+    #[value(alias = "fc")]
+    Mlp,
+    /// Residual blocks.
+    Resnet,
+    /// Residual blocks with layer normalisation (alias `resnet_ln`).
+    #[value(alias = "resnet_ln")]
+    ResnetLn,
+}
+
+impl Named for ArchitectureKind {
+    const KIND: &'static str = "architecture";
+}
+
+/// How the pairs of each Adam step are chosen (`sampling`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Sampling {
+    /// A fresh stratified draw of `points_per_demo` pairs per demonstration every step.
+    Stratified,
+    /// `points_per_demo` evenly spaced pairs chosen once, in minibatches of `batch_size`.
+    Fixed,
+}
+
+impl Named for Sampling {
+    const KIND: &'static str = "sampling";
+}
+
+/// The learning-rate schedule (`schedule`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Schedule {
+    /// The base rate throughout.
+    Constant,
+    /// Cosine decay to `final_lr_fraction` of the base rate.
+    Cosine,
+}
+
+impl Named for Schedule {
+    const KIND: &'static str = "schedule";
+}
+
+/// What keeps the best parameters (`monitor`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum MonitorKind {
+    /// Euler rollouts from the training demonstrations' starts.
+    Rollout,
+    /// The velocity loss on a fixed subset of [`MONITOR_POINTS_PER_DEMO`] pairs per
+    /// demonstration.
+    Loss,
+}
+
+impl Named for MonitorKind {
+    const KIND: &'static str = "monitor";
+}
+
+/// One named setting of the file: its text parsed by [`names::parse`], the error naming the
+/// key.
+fn named<E: Named>(key: &str, text: &str) -> Result<E> {
+    names::parse(text).map_err(|e| anyhow::anyhow!("{key}: {e}"))
+}
 
 /// All hyperparameters of one training run. Unknown keys in a config file are an error that
 /// names the valid keys.
@@ -142,8 +205,8 @@ pub struct TrainFlags {
     #[arg(long)]
     pub activation: Option<String>,
     /// Architecture: mlp, resnet, resnet-ln.
-    #[arg(long)]
-    pub architecture: Option<String>,
+    #[arg(long, value_parser = NameParser::<ArchitectureKind>::new())]
+    pub architecture: Option<ArchitectureKind>,
     /// Runge–Kutta method of the flow, run with --steps fixed steps: rk4 (Kutta's 3/8 rule, as
     /// torchdiffeq's `rk4`; alias rk4-38), rk4-classic (the classic RK4), euler, midpoint, heun2,
     /// heun3, ….
@@ -162,14 +225,14 @@ pub struct TrainFlags {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Pair sampling: stratified (fresh draw per step) or fixed.
-    #[arg(long)]
-    pub sampling: Option<String>,
+    #[arg(long, value_parser = NameParser::<Sampling>::new())]
+    pub sampling: Option<Sampling>,
     /// Learning-rate schedule: constant or cosine.
-    #[arg(long)]
-    pub schedule: Option<String>,
+    #[arg(long, value_parser = NameParser::<Schedule>::new())]
+    pub schedule: Option<Schedule>,
     /// What selects the kept parameters: rollout or loss.
-    #[arg(long)]
-    pub monitor: Option<String>,
+    #[arg(long, value_parser = NameParser::<MonitorKind>::new())]
+    pub monitor: Option<MonitorKind>,
     /// Wall-clock training budget, e.g. `90s`, `2m` or `90` (seconds); 0 = none.
     #[arg(long, allow_negative_numbers = true, value_parser = parse_seconds)]
     pub budget: Option<f64>,
@@ -234,21 +297,27 @@ impl TrainFlags {
                     s.$field = v.clone();
                 }
             };
+            // A named flag is stored as its canonical name, as the file holds it.
+            (named $flag:ident => $field:ident) => {
+                if let Some(v) = &self.$flag {
+                    s.$field = names::name_of(v);
+                }
+            };
         }
         set!(iters => iterations);
         set!(lr => learning_rate);
         set!(layers => layers);
         set!(width => width);
         set!(activation => activation);
-        set!(architecture => architecture);
+        set!(named architecture => architecture);
         set!(method => method);
         set!(steps => steps);
         set!(points_per_demo => points_per_demo);
         set!(batch_size => batch_size);
         set!(seed => seed);
-        set!(sampling => sampling);
-        set!(schedule => schedule);
-        set!(monitor => monitor);
+        set!(named sampling => sampling);
+        set!(named schedule => schedule);
+        set!(named monitor => monitor);
         set!(budget => budget_seconds);
         set!(threads => threads);
         set!(grad_clip => grad_clip);
@@ -379,24 +448,9 @@ impl TrainSettings {
         if self.trajectory_points_per_demo == 0 {
             bail!("trajectory_points_per_demo must be at least 1");
         }
-        if !matches!(self.sampling.as_str(), "stratified" | "fixed") {
-            bail!(
-                "sampling must be `stratified` or `fixed`, got `{}`",
-                self.sampling
-            );
-        }
-        if !matches!(self.schedule.as_str(), "constant" | "cosine") {
-            bail!(
-                "schedule must be `constant` or `cosine`, got `{}`",
-                self.schedule
-            );
-        }
-        if !matches!(self.monitor.as_str(), "rollout" | "loss") {
-            bail!(
-                "monitor must be `rollout` or `loss`, got `{}`",
-                self.monitor
-            );
-        }
+        self.sampling()?;
+        self.schedule()?;
+        self.monitor()?;
         if !(self.budget_seconds.is_finite() && self.budget_seconds >= 0.0) {
             bail!(
                 "budget_seconds must be ≥ 0 (0 = none), got {}",
@@ -415,24 +469,44 @@ impl TrainSettings {
     /// An unknown architecture name.
     pub fn architecture(&self) -> Result<Architecture> {
         let (n, w) = (self.layers, self.width);
-        Ok(match self.architecture.to_ascii_lowercase().as_str() {
-            "mlp" | "fc" => Architecture::Mlp {
+        Ok(match named("architecture", &self.architecture)? {
+            ArchitectureKind::Mlp => Architecture::Mlp {
                 hidden_layers: n,
                 width: w,
             },
-            "resnet" => Architecture::ResNet {
+            ArchitectureKind::Resnet => Architecture::ResNet {
                 blocks: n,
                 width: w,
             },
-            "resnet-ln" | "resnet_ln" => Architecture::ResNetLn {
+            ArchitectureKind::ResnetLn => Architecture::ResNetLn {
                 blocks: n,
                 width: w,
             },
-            other => bail!(
-                "unknown architecture `{other}`; valid: {}",
-                ARCHITECTURES.join(", ")
-            ),
         })
+    }
+
+    /// The pair sampling.
+    ///
+    /// # Errors
+    /// An unknown name; the message lists the valid ones.
+    pub fn sampling(&self) -> Result<Sampling> {
+        named("sampling", &self.sampling)
+    }
+
+    /// The learning-rate schedule.
+    ///
+    /// # Errors
+    /// An unknown name; the message lists the valid ones.
+    pub fn schedule(&self) -> Result<Schedule> {
+        named("schedule", &self.schedule)
+    }
+
+    /// What keeps the best parameters.
+    ///
+    /// # Errors
+    /// An unknown name; the message lists the valid ones.
+    pub fn monitor(&self) -> Result<MonitorKind> {
+        named("monitor", &self.monitor)
     }
 
     /// The hidden activation.
@@ -485,31 +559,34 @@ impl TrainSettings {
     }
 
     /// The optimiser settings of `diffeo_ds::train`.
-    pub fn train_config(&self) -> TrainConfig {
-        TrainConfig {
+    ///
+    /// # Errors
+    /// An unknown sampling, schedule or monitor name.
+    pub fn train_config(&self) -> Result<TrainConfig> {
+        Ok(TrainConfig {
             iterations: self.iterations,
             budget_seconds: (self.budget_seconds > 0.0).then_some(self.budget_seconds),
             learning_rate: self.learning_rate,
-            schedule: match self.schedule.as_str() {
-                "constant" => LrSchedule::Constant,
-                _ => LrSchedule::Cosine {
+            schedule: match self.schedule()? {
+                Schedule::Constant => LrSchedule::Constant,
+                Schedule::Cosine => LrSchedule::Cosine {
                     final_fraction: self.final_lr_fraction,
                 },
             },
-            minibatch: match (self.sampling.as_str(), self.batch_size) {
-                ("stratified", _) => Minibatch::Stratified {
+            minibatch: match (self.sampling()?, self.batch_size) {
+                (Sampling::Stratified, _) => Minibatch::Stratified {
                     per_demo: self.points_per_demo,
                 },
-                (_, 0) => Minibatch::Full,
-                (_, size) => Minibatch::Shuffled { size },
+                (Sampling::Fixed, 0) => Minibatch::Full,
+                (Sampling::Fixed, size) => Minibatch::Shuffled { size },
             },
             grad_clip: (self.grad_clip > 0.0).then_some(self.grad_clip),
             weight_decay: self.weight_decay,
             seed: self.seed,
             eval_every: self.eval_every,
-            monitor: match self.monitor.as_str() {
-                "rollout" => Monitor::Rollout,
-                _ => Monitor::Loss {
+            monitor: match self.monitor()? {
+                MonitorKind::Rollout => Monitor::Rollout,
+                MonitorKind::Loss => Monitor::Loss {
                     points_per_demo: Some(MONITOR_POINTS_PER_DEMO),
                 },
             },
@@ -519,7 +596,7 @@ impl TrainSettings {
                 points_per_demo: self.trajectory_points_per_demo,
             }),
             ..TrainConfig::default()
-        }
+        })
     }
 }
 
@@ -529,4 +606,79 @@ impl TrainSettings {
 /// An unknown name; the message lists the valid ones.
 pub fn parse_activation(name: &str) -> Result<Activation> {
     Ok(name.parse::<Activation>()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use clap::Parser;
+
+    use super::*;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        flags: TrainFlags,
+    }
+
+    fn flags(args: &[&str]) -> Result<TrainSettings> {
+        let cli = Cli::try_parse_from(std::iter::once("t").chain(args.iter().copied()))?;
+        cli.flags.resolve()
+    }
+
+    /// The file and the flags take the same names through the same parser, with the same
+    /// message for an unknown one.
+    #[test]
+    fn named_settings_parse_alike_from_the_file_and_the_flags() {
+        let file = TrainSettings::from_toml(
+            "architecture = \"FC\"\nsampling = \"fixed\"\nschedule = \"cosine\"\nmonitor = \"loss\"",
+        )
+        .unwrap();
+        let flag = flags(&[
+            "--architecture",
+            "fc",
+            "--sampling",
+            "fixed",
+            "--schedule",
+            "cosine",
+            "--monitor",
+            "loss",
+        ])
+        .unwrap();
+        for s in [&file, &flag] {
+            assert!(matches!(
+                s.architecture().unwrap(),
+                Architecture::Mlp { .. }
+            ));
+            assert_eq!(s.sampling().unwrap(), Sampling::Fixed);
+            assert_eq!(s.schedule().unwrap(), Schedule::Cosine);
+            assert_eq!(s.monitor().unwrap(), MonitorKind::Loss);
+        }
+        // A flag is stored under its canonical name, as the file would hold it.
+        assert_eq!(flag.architecture, "mlp");
+        let valid = "unknown sampling `random`; valid: stratified, fixed";
+        let err = TrainSettings::from_toml("sampling = \"random\"").unwrap_err();
+        assert!(format!("{err:#}").contains(valid), "{err:#}");
+        let err = flags(&["--sampling", "random"]).err().unwrap();
+        assert!(err.to_string().contains(valid), "{err}");
+    }
+
+    #[test]
+    fn the_train_config_follows_the_named_settings() {
+        let s = TrainSettings {
+            sampling: "fixed".into(),
+            batch_size: 16,
+            schedule: "constant".into(),
+            monitor: "rollout".into(),
+            ..TrainSettings::default()
+        };
+        let c = s.train_config().unwrap();
+        assert!(matches!(c.minibatch, Minibatch::Shuffled { size: 16 }));
+        assert!(matches!(c.schedule, LrSchedule::Constant));
+        assert!(matches!(c.monitor, Monitor::Rollout));
+        let bad = TrainSettings {
+            schedule: "linear".into(),
+            ..TrainSettings::default()
+        };
+        assert!(bad.train_config().is_err());
+    }
 }

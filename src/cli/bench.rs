@@ -2,25 +2,24 @@
 //! many shapes × seeds under the reproduction and generalisation protocols; CSV and Markdown
 //! tables, the exported rollouts and Fig. 6-style box plots.
 
-use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use baselines::{DmpConfig, DmpScaling, SdsEfConfig};
+use baselines::{DmpConfig, SdsEfConfig};
 use clap::Args;
 use lasa_data::Shape;
-use odemorph::compare::{self, BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol};
-use odemorph::csv_table::CsvTable;
-use odemorph::pipeline::{self, DemoMetrics};
-use odemorph::plot::{self, BoxGroup, Figure};
+use odemorph::compare::{
+    self, BenchShape, CompareSettings, DmpScalingName, MethodKind, Preprocessing, Protocol, Trial,
+};
+use odemorph::names::NameParser;
+use odemorph::pipeline;
+use odemorph::plot;
 use odemorph::progress;
+use odemorph::report;
 use odemorph::settings::TrainFlags;
-use plotters::coord::Shift;
-use plotters::prelude::*;
 use rayon::prelude::*;
-use serde::{Deserialize, Serialize};
 
 use super::train::{parse_shape, prepare_out_dir};
 
@@ -33,16 +32,18 @@ pub struct BenchArgs {
     /// Seeds per shape (seed, seed + 1, …).
     #[arg(long, default_value_t = 1)]
     trials: usize,
-    /// Methods to compare: any of `ode`, `sdsef`, `dmp`.
-    #[arg(long, default_value = "ode")]
-    methods: String,
-    /// Protocols: any of `reproduction`, `generalisation`.
-    #[arg(long, default_value = "reproduction,generalisation")]
-    protocols: String,
+    /// Methods to compare, comma-separated: any of `ode`, `sdsef`, `dmp`.
+    #[arg(long, value_delimiter = ',', default_value = "ode",
+          value_parser = NameParser::<MethodKind>::new())]
+    methods: Vec<MethodKind>,
+    /// Protocols, comma-separated: any of `reproduction`, `generalisation`.
+    #[arg(long, value_delimiter = ',', default_value = "reproduction,generalisation",
+          value_parser = NameParser::<Protocol>::new())]
+    protocols: Vec<Protocol>,
     /// Data preprocessing for every method: `project` (the project's normalisation) or
     /// `official` (the SDS-EF release's pipeline).
-    #[arg(long, default_value = "project")]
-    preprocessing: String,
+    #[arg(long, default_value = "project", value_parser = NameParser::<Preprocessing>::new())]
+    preprocessing: Preprocessing,
     /// SDS-EF: maximum Adam steps (the release allows 5000; see the README for the schedule).
     #[arg(long, default_value_t = 1000)]
     sdsef_epochs: usize,
@@ -61,8 +62,8 @@ pub struct BenchArgs {
     sdsef_budget: Option<f64>,
     /// DMP: forcing-term scaling of re-targeted rollouts (generalisation): `per-axis`
     /// (Ijspeert et al.) or `unscaled`.
-    #[arg(long, default_value = "per-axis")]
-    dmp_scaling: String,
+    #[arg(long, default_value = "per-axis", value_parser = NameParser::<DmpScalingName>::new())]
+    dmp_scaling: DmpScalingName,
     /// Output directory.
     #[arg(long, default_value = "runs/lasa-bench")]
     out: PathBuf,
@@ -74,47 +75,16 @@ pub struct BenchArgs {
     flags: TrainFlags,
 }
 
-/// One method trained and evaluated on one (protocol, shape, seed).
-#[derive(Debug, Clone, Serialize, Deserialize)]
-struct Trial {
-    protocol: Protocol,
-    method: MethodKind,
-    shape: String,
-    seed: u64,
-    /// The settings it was run with ([`method_key`]).
-    key: String,
-    #[serde(flatten)]
-    run: compare::MethodRun,
+/// The items of `given` in the order of `all`, without repeats.
+fn in_order<T: Copy + PartialEq>(given: &[T], all: &[T]) -> Vec<T> {
+    all.iter().copied().filter(|t| given.contains(t)).collect()
 }
-
-/// Mean and standard deviation, by the project's one convention: the population standard
-/// deviation of [`eval_metrics::summarize`] (NumPy's default, `ddof = 0`). NaN for an empty
-/// or non-finite sample.
-fn mean_std(v: &[f64]) -> (f64, f64) {
-    eval_metrics::summarize(v).map_or((f64::NAN, f64::NAN), |s| (s.mean, s.std))
-}
-
-/// Parses a comma-separated list, dropping repeats and keeping the order of `all`.
-fn parse_list<T: Copy + PartialEq>(
-    text: &str,
-    all: &[T],
-    parse: fn(&str) -> Result<T>,
-) -> Result<Vec<T>> {
-    let given: Vec<T> = text.split(',').map(parse).collect::<Result<_>>()?;
-    Ok(all.iter().copied().filter(|t| given.contains(t)).collect())
-}
-
-/// Reads one metric out of [`DemoMetrics`].
-type Metric = fn(&DemoMetrics) -> f64;
-
-/// The three reported metrics: name and accessor.
-const METRICS: [(&str, Metric); 3] = [("MSE", |m| m.mse), ("SEA", |m| m.sea), ("DTW", |m| m.dtw)];
 
 /// Runs `odemorph lasa-bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let methods = parse_list(&args.methods, &MethodKind::ALL, MethodKind::parse)?;
-    let protocols = parse_list(&args.protocols, &Protocol::ALL, Protocol::parse)?;
-    let preprocessing = Preprocessing::parse(&args.preprocessing)?;
+    let methods = in_order(&args.methods, &MethodKind::ALL);
+    let protocols = in_order(&args.protocols, &Protocol::ALL);
+    let preprocessing = args.preprocessing;
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
@@ -137,11 +107,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             ..SdsEfConfig::default()
         },
         dmp: DmpConfig {
-            scaling: match args.dmp_scaling.as_str() {
-                "per-axis" => DmpScaling::PerAxis,
-                "unscaled" => DmpScaling::Unscaled,
-                other => bail!("unknown DMP scaling `{other}`; valid: per-axis, unscaled"),
-            },
+            scaling: args.dmp_scaling.into(),
             ..DmpConfig::default()
         },
         ode,
@@ -191,9 +157,9 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 method.name(),
                 bench.shape.name()
             );
-            let key = method_key(method, &settings, preprocessing);
+            let key = compare::trial_key(method, &settings, preprocessing);
             let saved = trial_dir.join(format!("{name}.json"));
-            let trial = match load_trial(&saved, &key).filter(|_| args.resume) {
+            let trial = match compare::load_trial(&saved, &key).filter(|_| args.resume) {
                 Some(trial) => trial,
                 None => {
                     if progress::interrupted() {
@@ -255,104 +221,23 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     }
     let wall = start.elapsed().as_secs_f64();
 
-    let mut md = format!(
-        "Preprocessing `{}`; normalised units (MSE, SEA: units²; DTW: units). {} trial(s) per \
-         shape from seed {}; settings in config.toml. Each cell: mean over the scored \
-         demonstrations{}.\n",
-        preprocessing.name(),
-        args.trials,
-        settings.ode.seed,
-        if args.trials > 1 {
-            ", then mean ± std over trials"
-        } else {
-            ""
-        }
-    );
+    let mut md = report::introduction(preprocessing, args.trials, settings.ode.seed);
     for &protocol in &protocols {
-        let of = |m: MethodKind| -> Vec<&Trial> {
-            trials
-                .iter()
-                .filter(|t| t.protocol == protocol && t.method == m)
-                .collect()
-        };
-        md.push_str(&protocol_table(
+        md.push_str(&report::protocol_table(
             protocol,
             &shapes,
             &methods,
             args.trials,
-            &of,
+            &trials,
         ));
         plot::write_figure(
             &args.out.join(format!("boxplot-{}", protocol.name())),
             (900, 900),
-            &Boxes {
-                protocol,
-                mse: method_groups(&methods, &of, |m| m.mse),
-                sea: method_groups(&methods, &of, |m| m.sea),
-            },
+            &report::box_figure(protocol, &methods, &trials),
         )?;
     }
-    let stops: Vec<String> = trials
-        .iter()
-        .filter_map(|t| {
-            t.run.nonfinite_at.map(|k| {
-                format!(
-                    "{} {} {} seed {} (step {k})",
-                    t.protocol.name(),
-                    t.method.label(),
-                    t.shape,
-                    t.seed
-                )
-            })
-        })
-        .collect();
-    if !stops.is_empty() {
-        let _ = writeln!(
-            md,
-            "\nTraining stopped on a non-finite loss, lowest-loss parameters kept: {}.",
-            stops.join("; ")
-        );
-    }
-    if !failures.is_empty() {
-        let _ = writeln!(
-            md,
-            "\nFailed jobs (left out of every table): {}.",
-            failures.join("; ")
-        );
-    }
-    let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
-
-    let mut csv = CsvTable::new(&[
-        "protocol",
-        "method",
-        "shape",
-        "seed",
-        "demo",
-        "mse",
-        "sea",
-        "dtw",
-        "endpoint_error",
-        "fit_seconds",
-        "final_loss",
-    ]);
-    for t in &trials {
-        for (&k, m) in t.run.eval_demos.iter().zip(&t.run.per_demo) {
-            csv.push(vec![
-                t.protocol.name().into(),
-                t.method.name().into(),
-                t.shape.clone(),
-                t.seed.to_string(),
-                k.to_string(),
-                format!("{:e}", m.mse),
-                format!("{:e}", m.sea),
-                format!("{:e}", m.dtw),
-                format!("{:e}", m.endpoint_error),
-                format!("{:.3}", t.run.fit_seconds),
-                t.run.final_loss.map_or(String::new(), |l| format!("{l:e}")),
-            ]);
-        }
-    }
-    csv.write(&args.out.join("per_demo.csv"))?;
+    md.push_str(&report::closing_notes(&trials, &failures, wall));
+    report::per_demo_csv(&trials).write(&args.out.join("per_demo.csv"))?;
     diffeo_ds::write_atomically(&args.out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(
         &args.out.join("trials.json"),
@@ -370,208 +255,6 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// What a saved trial must have been run with to be reused by `--resume`: the method's own
-/// settings and the preprocessing.
-fn method_key(method: MethodKind, settings: &CompareSettings, pre: Preprocessing) -> String {
-    let own = match method {
-        MethodKind::Ode => settings.ode.to_toml(),
-        MethodKind::SdsEf => format!(
-            "{:?}; points_per_demo = {}",
-            settings.sdsef, settings.sdsef_points_per_demo
-        ),
-        MethodKind::Dmp => format!("{:?}", settings.dmp),
-    };
-    format!("preprocessing = {}; {own}", pre.key())
-}
-
-/// A saved trial with this key, if there is one (unreadable or stale files are recomputed).
-fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let trial: Trial = serde_json::from_str(&text).ok()?;
-    (trial.key == key).then_some(trial)
-}
-
 fn names<T>(items: &[T], name: fn(&T) -> &'static str) -> String {
     items.iter().map(name).collect::<Vec<_>>().join(",")
-}
-
-/// `m ± s`, or just `m` when there is a single value, or `failed` when there is none.
-fn cell(values: &[f64]) -> String {
-    let (m, s) = mean_std(values);
-    if values.is_empty() {
-        "failed".into()
-    } else if values.len() > 1 {
-        format!("{m:.2e} ± {s:.1e}")
-    } else {
-        format!("{m:.2e}")
-    }
-}
-
-/// The Markdown section of one protocol: per shape and overall, relative improvements, times.
-fn protocol_table<'a>(
-    protocol: Protocol,
-    shapes: &[Shape],
-    methods: &[MethodKind],
-    trials: usize,
-    of: &dyn Fn(MethodKind) -> Vec<&'a Trial>,
-) -> String {
-    let mut md = format!(
-        "\n## {} protocol\n\n{}.\n\n| shape |",
-        capitalise(protocol.name()),
-        protocol.description()
-    );
-    for (metric, _) in METRICS {
-        for m in methods {
-            let _ = write!(md, " {metric} {} |", m.label());
-        }
-    }
-    md.push_str("\n|---|");
-    md.push_str(&"---|".repeat(METRICS.len() * methods.len()));
-    md.push('\n');
-    let shape_mean = |m: MethodKind, shape: Shape, f: Metric| -> Vec<f64> {
-        of(m)
-            .iter()
-            .filter(|t| t.shape == shape.name())
-            .map(|t| f(&t.run.mean))
-            .collect()
-    };
-    for &shape in shapes {
-        let _ = write!(md, "| {} |", shape.name());
-        for (_, f) in METRICS {
-            for &m in methods {
-                let _ = write!(md, " {} |", cell(&shape_mean(m, shape, f)));
-            }
-        }
-        md.push('\n');
-    }
-    // Overall: mean ± std over every (shape, seed) trial's mean.
-    let overall =
-        |m: MethodKind, f: Metric| -> Vec<f64> { of(m).iter().map(|t| f(&t.run.mean)).collect() };
-    let _ = write!(md, "| **all {} shapes** |", shapes.len());
-    for (_, f) in METRICS {
-        for &m in methods {
-            let (mean, std) = mean_std(&overall(m, f));
-            let _ = write!(md, " **{mean:.2e}** ± {std:.1e} |");
-        }
-    }
-    md.push_str("\n\n");
-    if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
-        md.push_str(
-            "Relative change of the ODE method's overall mean against each baseline, \
-             (ODE − baseline) / baseline over the (shape, seed) runs both completed (negative: \
-             ODE lower, i.e. better), and on how many of those shapes the ODE method's mean is \
-             the lower one:\n\n| ODE vs |",
-        );
-        for (name, _) in METRICS {
-            let _ = write!(md, " {name} |");
-        }
-        md.push_str("\n|---|");
-        md.push_str(&"---|".repeat(METRICS.len()));
-        md.push('\n');
-        for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
-            let _ = write!(md, "| {} |", b.label());
-            // Only (shape, seed) pairs that both methods completed are compared.
-            let (ours, theirs) = (of(MethodKind::Ode), of(b));
-            let paired = |a: &[&Trial], other: &[&Trial], f: Metric| -> Vec<f64> {
-                a.iter()
-                    .filter(|t| other.iter().any(|u| u.shape == t.shape && u.seed == t.seed))
-                    .map(|t| f(&t.run.mean))
-                    .collect()
-            };
-            let both: Vec<Shape> = shapes
-                .iter()
-                .copied()
-                .filter(|s| {
-                    ours.iter().any(|t| t.shape == s.name())
-                        && theirs.iter().any(|t| t.shape == s.name())
-                })
-                .collect();
-            for (_, f) in METRICS {
-                let (o, _) = mean_std(&paired(&ours, &theirs, f));
-                let (t, _) = mean_std(&paired(&theirs, &ours, f));
-                let wins = both
-                    .iter()
-                    .filter(|&&s| {
-                        mean_std(&shape_mean(MethodKind::Ode, s, f)).0
-                            < mean_std(&shape_mean(b, s, f)).0
-                    })
-                    .count();
-                let _ = write!(
-                    md,
-                    " {:+.1} % (lower on {wins}/{}) |",
-                    100.0 * (o - t) / t,
-                    both.len()
-                );
-            }
-            md.push('\n');
-        }
-        md.push('\n');
-    }
-    md.push_str("Fit time per shape and trial (training only, rollouts excluded):");
-    for &m in methods {
-        let secs: Vec<f64> = of(m).iter().map(|t| t.run.fit_seconds).collect();
-        let (mean, std) = mean_std(&secs);
-        let total: f64 = secs.iter().sum();
-        let _ = write!(
-            md,
-            " {} {mean:.3} ± {std:.3} s (total {total:.0} s);",
-            m.label()
-        );
-    }
-    md.pop();
-    let _ = writeln!(md, ". {trials} trial(s).");
-    md
-}
-
-fn capitalise(s: &str) -> String {
-    let mut c = s.chars();
-    c.next()
-        .map(|f| f.to_uppercase().chain(c).collect())
-        .unwrap_or_default()
-}
-
-/// One box per method: the per-demonstration values over all shapes and seeds.
-fn method_groups<'a>(
-    methods: &[MethodKind],
-    of: &dyn Fn(MethodKind) -> Vec<&'a Trial>,
-    f: Metric,
-) -> Vec<BoxGroup> {
-    methods
-        .iter()
-        .map(|&m| BoxGroup {
-            label: m.label().into(),
-            values: of(m)
-                .iter()
-                .flat_map(|t| t.run.per_demo.iter().map(f))
-                .collect(),
-        })
-        .collect()
-}
-
-struct Boxes {
-    protocol: Protocol,
-    mse: Vec<BoxGroup>,
-    sea: Vec<BoxGroup>,
-}
-
-impl Figure for Boxes {
-    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
-    where
-        DB::ErrorType: 'static,
-    {
-        let panels = root.split_evenly((2, 1));
-        let name = capitalise(self.protocol.name());
-        plot::box_panel(
-            &panels[0],
-            &format!("LASA {name}: MSE per demonstration (all shapes and seeds)"),
-            "MSE (normalised units²)",
-            &self.mse,
-        )?;
-        plot::box_panel(
-            &panels[1],
-            &format!("LASA {name}: swept error area per demonstration"),
-            "SEA (normalised units²)",
-            &self.sea,
-        )
-    }
 }

@@ -333,7 +333,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             points_per_demo: None,
         },
         trajectory: None,
-        ..settings.train_config()
+        ..settings.train_config()?
     };
     let report = diffeo_ds::train(&mut ds, &data, None, &config, |p| bar.observe(p));
     bar.finish();

@@ -1,0 +1,375 @@
+//! The `lasa-bench` report: the trials ([`Trial`]) aggregated per protocol, shape and method
+//! into the Markdown tables of `table.md`, the rows of `per_demo.csv` and the data of the box
+//! plots. Every mean ± std is [`crate::stats::mean_std`] (population std).
+
+use std::fmt::Write as _;
+
+use lasa_data::Shape;
+
+use crate::compare::{MethodKind, Preprocessing, Protocol, Trial};
+use crate::csv_table::CsvTable;
+use crate::pipeline::DemoMetrics;
+use crate::plot::{BoxChart, BoxFigure, BoxGroup};
+use crate::stats::mean_std;
+
+/// Reads one metric out of [`DemoMetrics`].
+pub type Metric = fn(&DemoMetrics) -> f64;
+
+/// The three reported metrics: name and accessor.
+pub const METRICS: [(&str, Metric); 3] =
+    [("MSE", |m| m.mse), ("SEA", |m| m.sea), ("DTW", |m| m.dtw)];
+
+/// `m ± s` of `values`, or just `m` when there is a single value, or `failed` when there is
+/// none.
+pub fn cell(values: &[f64]) -> String {
+    let (m, s) = mean_std(values);
+    if values.is_empty() {
+        "failed".into()
+    } else if values.len() > 1 {
+        format!("{m:.2e} ± {s:.1e}")
+    } else {
+        format!("{m:.2e}")
+    }
+}
+
+/// `s` with its first letter upper-case.
+pub fn capitalise(s: &str) -> String {
+    let mut c = s.chars();
+    c.next()
+        .map(|f| f.to_uppercase().chain(c).collect())
+        .unwrap_or_default()
+}
+
+/// The opening paragraph of `table.md`: units, trials and what a cell holds.
+pub fn introduction(preprocessing: Preprocessing, trials: usize, seed: u64) -> String {
+    format!(
+        "Preprocessing `{}`; normalised units (MSE, SEA: units²; DTW: units). {} trial(s) per \
+         shape from seed {}; settings in config.toml. Each cell: mean over the scored \
+         demonstrations{}.\n",
+        preprocessing.name(),
+        trials,
+        seed,
+        if trials > 1 {
+            ", then mean ± std over trials"
+        } else {
+            ""
+        }
+    )
+}
+
+/// The trials of `method` under `protocol`.
+fn of(trials: &[Trial], protocol: Protocol, method: MethodKind) -> Vec<&Trial> {
+    trials
+        .iter()
+        .filter(|t| t.protocol == protocol && t.method == method)
+        .collect()
+}
+
+/// The Markdown section of one protocol: `f` per shape and overall for every method, the ODE
+/// method's relative change against each baseline, and the fit times. `trials_per_shape` is
+/// the number of seeds asked for.
+pub fn protocol_table(
+    protocol: Protocol,
+    shapes: &[Shape],
+    methods: &[MethodKind],
+    trials_per_shape: usize,
+    trials: &[Trial],
+) -> String {
+    let of = |m: MethodKind| of(trials, protocol, m);
+    let mut md = format!(
+        "\n## {} protocol\n\n{}.\n\n| shape |",
+        capitalise(protocol.name()),
+        protocol.description()
+    );
+    for (metric, _) in METRICS {
+        for m in methods {
+            let _ = write!(md, " {metric} {} |", m.label());
+        }
+    }
+    md.push_str("\n|---|");
+    md.push_str(&"---|".repeat(METRICS.len() * methods.len()));
+    md.push('\n');
+    let shape_mean = |m: MethodKind, shape: Shape, f: Metric| -> Vec<f64> {
+        of(m)
+            .iter()
+            .filter(|t| t.shape == shape.name())
+            .map(|t| f(&t.run.mean))
+            .collect()
+    };
+    for &shape in shapes {
+        let _ = write!(md, "| {} |", shape.name());
+        for (_, f) in METRICS {
+            for &m in methods {
+                let _ = write!(md, " {} |", cell(&shape_mean(m, shape, f)));
+            }
+        }
+        md.push('\n');
+    }
+    // Overall: mean ± std over every (shape, seed) trial's mean.
+    let overall =
+        |m: MethodKind, f: Metric| -> Vec<f64> { of(m).iter().map(|t| f(&t.run.mean)).collect() };
+    let _ = write!(md, "| **all {} shapes** |", shapes.len());
+    for (_, f) in METRICS {
+        for &m in methods {
+            let (mean, std) = mean_std(&overall(m, f));
+            let _ = write!(md, " **{mean:.2e}** ± {std:.1e} |");
+        }
+    }
+    md.push_str("\n\n");
+    if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
+        md.push_str(
+            "Relative change of the ODE method's overall mean against each baseline, \
+             (ODE − baseline) / baseline over the (shape, seed) runs both completed (negative: \
+             ODE lower, i.e. better), and on how many of those shapes the ODE method's mean is \
+             the lower one:\n\n| ODE vs |",
+        );
+        for (name, _) in METRICS {
+            let _ = write!(md, " {name} |");
+        }
+        md.push_str("\n|---|");
+        md.push_str(&"---|".repeat(METRICS.len()));
+        md.push('\n');
+        for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
+            let _ = write!(md, "| {} |", b.label());
+            // Only (shape, seed) pairs that both methods completed are compared.
+            let (ours, theirs) = (of(MethodKind::Ode), of(b));
+            let paired = |a: &[&Trial], other: &[&Trial], f: Metric| -> Vec<f64> {
+                a.iter()
+                    .filter(|t| other.iter().any(|u| u.shape == t.shape && u.seed == t.seed))
+                    .map(|t| f(&t.run.mean))
+                    .collect()
+            };
+            let both: Vec<Shape> = shapes
+                .iter()
+                .copied()
+                .filter(|s| {
+                    ours.iter().any(|t| t.shape == s.name())
+                        && theirs.iter().any(|t| t.shape == s.name())
+                })
+                .collect();
+            for (_, f) in METRICS {
+                let (o, _) = mean_std(&paired(&ours, &theirs, f));
+                let (t, _) = mean_std(&paired(&theirs, &ours, f));
+                let wins = both
+                    .iter()
+                    .filter(|&&s| {
+                        mean_std(&shape_mean(MethodKind::Ode, s, f)).0
+                            < mean_std(&shape_mean(b, s, f)).0
+                    })
+                    .count();
+                let _ = write!(
+                    md,
+                    " {:+.1} % (lower on {wins}/{}) |",
+                    100.0 * (o - t) / t,
+                    both.len()
+                );
+            }
+            md.push('\n');
+        }
+        md.push('\n');
+    }
+    md.push_str("Fit time per shape and trial (training only, rollouts excluded):");
+    for &m in methods {
+        let secs: Vec<f64> = of(m).iter().map(|t| t.run.fit_seconds).collect();
+        let (mean, std) = mean_std(&secs);
+        let total: f64 = secs.iter().sum();
+        let _ = write!(
+            md,
+            " {} {mean:.3} ± {std:.3} s (total {total:.0} s);",
+            m.label()
+        );
+    }
+    md.pop();
+    let _ = writeln!(md, ". {trials_per_shape} trial(s).");
+    md
+}
+
+/// The closing notes of `table.md`: trainings stopped on a non-finite loss, the failed jobs
+/// (`failures`, already formatted) and the wall-clock time `wall` in seconds.
+pub fn closing_notes(trials: &[Trial], failures: &[String], wall: f64) -> String {
+    let mut md = String::new();
+    let stops: Vec<String> = trials
+        .iter()
+        .filter_map(|t| {
+            t.run.nonfinite_at.map(|k| {
+                format!(
+                    "{} {} {} seed {} (step {k})",
+                    t.protocol.name(),
+                    t.method.label(),
+                    t.shape,
+                    t.seed
+                )
+            })
+        })
+        .collect();
+    if !stops.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nTraining stopped on a non-finite loss, lowest-loss parameters kept: {}.",
+            stops.join("; ")
+        );
+    }
+    if !failures.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nFailed jobs (left out of every table): {}.",
+            failures.join("; ")
+        );
+    }
+    let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
+    md
+}
+
+/// `per_demo.csv`: one row per scored demonstration of every trial.
+pub fn per_demo_csv(trials: &[Trial]) -> CsvTable {
+    let mut csv = CsvTable::new(&[
+        "protocol",
+        "method",
+        "shape",
+        "seed",
+        "demo",
+        "mse",
+        "sea",
+        "dtw",
+        "endpoint_error",
+        "fit_seconds",
+        "final_loss",
+    ]);
+    for t in trials {
+        for (&k, m) in t.run.eval_demos.iter().zip(&t.run.per_demo) {
+            csv.push(vec![
+                t.protocol.name().into(),
+                t.method.name().into(),
+                t.shape.clone(),
+                t.seed.to_string(),
+                k.to_string(),
+                format!("{:e}", m.mse),
+                format!("{:e}", m.sea),
+                format!("{:e}", m.dtw),
+                format!("{:e}", m.endpoint_error),
+                format!("{:.3}", t.run.fit_seconds),
+                t.run.final_loss.map_or(String::new(), |l| format!("{l:e}")),
+            ]);
+        }
+    }
+    csv
+}
+
+/// One box per method: `f` of every scored demonstration over all shapes and seeds.
+fn method_groups(
+    trials: &[Trial],
+    protocol: Protocol,
+    methods: &[MethodKind],
+    f: Metric,
+) -> Vec<BoxGroup> {
+    methods
+        .iter()
+        .map(|&m| BoxGroup {
+            label: m.label().into(),
+            values: of(trials, protocol, m)
+                .iter()
+                .flat_map(|t| t.run.per_demo.iter().map(f))
+                .collect(),
+        })
+        .collect()
+}
+
+/// The Fig. 6-style box plots of one protocol: MSE above, SEA below, a box per method.
+pub fn box_figure(protocol: Protocol, methods: &[MethodKind], trials: &[Trial]) -> BoxFigure {
+    let name = capitalise(protocol.name());
+    BoxFigure(vec![
+        BoxChart {
+            title: format!("LASA {name}: MSE per demonstration (all shapes and seeds)"),
+            y_desc: "MSE (normalised units²)".into(),
+            groups: method_groups(trials, protocol, methods, |m| m.mse),
+        },
+        BoxChart {
+            title: format!("LASA {name}: swept error area per demonstration"),
+            y_desc: "SEA (normalised units²)".into(),
+            groups: method_groups(trials, protocol, methods, |m| m.sea),
+        },
+    ])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::compare::MethodRun;
+
+    fn metrics(v: f64) -> DemoMetrics {
+        DemoMetrics {
+            mse: v,
+            sea: 2.0 * v,
+            dtw: 3.0 * v,
+            endpoint_error: 0.0,
+        }
+    }
+
+    fn trial(method: MethodKind, seed: u64, per_demo: &[f64]) -> Trial {
+        let per: Vec<DemoMetrics> = per_demo.iter().map(|&v| metrics(v)).collect();
+        let mean = per_demo.iter().sum::<f64>() / per_demo.len() as f64;
+        Trial {
+            protocol: Protocol::Reproduction,
+            method,
+            shape: Shape::Line.name().into(),
+            seed,
+            key: String::new(),
+            run: MethodRun {
+                eval_demos: (0..per.len()).collect(),
+                per_demo: per,
+                mean: metrics(mean),
+                fit_seconds: 1.5,
+                final_loss: None,
+                nonfinite_at: None,
+                restarts: 0,
+                repros: Vec::new(),
+            },
+        }
+    }
+
+    #[test]
+    fn cells_show_mean_and_population_std() {
+        assert_eq!(cell(&[]), "failed");
+        assert_eq!(cell(&[0.25]), "2.50e-1");
+        // Mean 2, population std 1 (the sample std would be √2).
+        assert_eq!(cell(&[1.0, 3.0]), "2.00e0 ± 1.0e0");
+        assert_eq!(capitalise("generalisation"), "Generalisation");
+        assert_eq!(capitalise(""), "");
+    }
+
+    /// Two seeds each: the ODE method's means are 1 and 3 (MSE), the DMP's 4 and 4, so the
+    /// overall cells are 2 ± 1 and 4 ± 0, and the ODE method is 50 % lower on the one shape.
+    #[test]
+    fn the_protocol_table_aggregates_over_seeds() {
+        let trials = [
+            trial(MethodKind::Ode, 0, &[1.0]),
+            trial(MethodKind::Ode, 1, &[2.0, 4.0]),
+            trial(MethodKind::Dmp, 0, &[4.0]),
+            trial(MethodKind::Dmp, 1, &[4.0]),
+        ];
+        let methods = [MethodKind::Ode, MethodKind::Dmp];
+        let md = protocol_table(Protocol::Reproduction, &[Shape::Line], &methods, 2, &trials);
+        assert!(md.starts_with("\n## Reproduction protocol\n"), "{md}");
+        assert!(
+            md.contains("| Line | 2.00e0 ± 1.0e0 | 4.00e0 ± 0.0e0 | 4.00e0 ± 2.0e0 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| **all 1 shapes** | **2.00e0** ± 1.0e0 |"),
+            "{md}"
+        );
+        assert!(
+            md.contains("| DMP | -50.0 % (lower on 1/1) | -50.0 % (lower on 1/1) |"),
+            "{md}"
+        );
+        assert!(
+            md.ends_with(" DMP 1.500 ± 0.000 s (total 3 s). 2 trial(s).\n"),
+            "{md}"
+        );
+        let csv = per_demo_csv(&trials).to_text().unwrap();
+        assert_eq!(csv.lines().count(), 1 + 5);
+        let fig = box_figure(Protocol::Reproduction, &methods, &trials);
+        assert_eq!(fig.0[0].groups[0].values, [1.0, 2.0, 4.0]);
+        assert_eq!(fig.0[1].groups[1].values, [8.0, 8.0]);
+    }
+}
