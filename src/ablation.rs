@@ -74,6 +74,20 @@ pub fn field(model: Option<&Path>, width: usize, seed: u64) -> Result<(Network, 
     }
 }
 
+/// The flow of `net` by RK4 with `steps` fixed steps (the architecture and Jacobian ablations).
+///
+/// # Errors
+/// Zero steps.
+pub fn rk4_flow(net: Network, steps: usize) -> Result<Flow> {
+    Ok(Flow::new(
+        net,
+        Integration::Fixed {
+            method: Method::Rk4,
+            steps,
+        },
+    )?)
+}
+
 /// The round-trip error ‖φ⁻¹(φ(x)) − x‖ over a set of points and its cost.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Reconstruction {
@@ -178,14 +192,7 @@ pub fn architectures(xs: &[f64], width: usize, steps: usize, seed: u64) -> Resul
     ];
     let mut rows = Vec::new();
     for (label, arch) in archs {
-        let net = random_net(arch, seed)?;
-        let flow = Flow::new(
-            net,
-            Integration::Fixed {
-                method: Method::Rk4,
-                steps,
-            },
-        )?;
+        let flow = rk4_flow(random_net(arch, seed)?, steps)?;
         let r = reconstruction(&flow, xs)?;
         let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0])?;
         let t = Instant::now();

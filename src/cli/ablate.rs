@@ -5,8 +5,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use diffeo_ds::ode_solvers::Method;
-use diffeo_ds::{Flow, Integration};
 use odemorph::ablation::{self, JacobianAblation, Row};
 use odemorph::plot::{self, BoxChart, BoxFigure, BoxGroup, LabelledPoint, ScatterFigure};
 use serde::Serialize;
@@ -100,13 +98,7 @@ pub fn run(args: &AblateArgs) -> Result<()> {
             )?;
         }
         Which::Jacobian => {
-            let flow = Flow::new(
-                base_net,
-                Integration::Fixed {
-                    method: Method::Rk4,
-                    steps: args.steps,
-                },
-            )?;
+            let flow = ablation::rk4_flow(base_net, args.steps)?;
             let a = ablation::jacobian(&flow, &xs, &field_desc)?;
             write_tables(&out, &a.markdown(), &a.csv(), &a.result)?;
             write_jacobian_figure(&out, a)?;
