@@ -13,7 +13,7 @@ use neural_field::{Matrix, Tape};
 use ode_solvers::rk_step;
 
 use crate::flow::Flow;
-use crate::integration::{Direction, grid_steps};
+use crate::integration::Direction;
 use crate::tape_flow::{TapeState, tape_rhs};
 use crate::{DsError, Integration};
 
@@ -42,7 +42,7 @@ pub fn inverse_flow_with_jacobian(flow: &Flow, x: &[f64]) -> Result<(Vec<f64>, V
         parts: vec![x_leaf],
     };
     let mut rhs = tape_rhs(flow.field(), flow.pin(), &params);
-    for (t, h) in grid_steps(steps, Direction::Backward) {
+    for (t, h) in Direction::Backward.grid(steps).steps() {
         state = rk_step(&tableau, &mut rhs, t, &state, h);
     }
     let tape = tape.borrow();

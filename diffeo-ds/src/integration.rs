@@ -4,7 +4,10 @@
 use std::fmt;
 use std::str::FromStr;
 
-use ode_solvers::{AdaptiveOptions, AdaptiveSolver, FixedStepper, Method, Tableau};
+use ode_solvers::{
+    AdaptiveOptions, AdaptiveSolver, FixedStepper, FixedSteps, Method, SolveError, StepGrid,
+    Tableau,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::DsError;
@@ -12,8 +15,8 @@ use crate::DsError;
 /// The integration scheme for φ_t, t ∈ [0, 1], and for everything carried along with it.
 ///
 /// `Fixed` is the default and the only scheme training accepts (reverse mode runs through its
-/// stages). Fixed steps use the grid tᵢ = i/n both ways, so the backward solve visits the
-/// forward solve's step points in reverse.
+/// stages). Fixed steps use the solver's exact grid tᵢ = i/n both ways ([`StepGrid`]), so the
+/// backward solve visits the forward solve's step points in reverse.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case")]
 pub enum Integration {
@@ -78,8 +81,8 @@ impl Integration {
             )),
             Integration::Adaptive { method, .. } if !method.is_adaptive() => {
                 Err(DsError::InvalidConfig(format!(
-                    "`{method}` has no error estimate; adaptive integration needs one of \
-                     adaptive-heun, fehlberg2, bosh3, dopri5, dopri8"
+                    "`{method}` has no error estimate; adaptive integration needs one of {}",
+                    Method::adaptive_names()
                 )))
             }
             Integration::Adaptive { rtol, atol, .. }
@@ -118,23 +121,21 @@ pub(crate) enum Direction {
     Backward,
 }
 
-/// The time points of a fixed grid of `n` steps over [0, 1]: tᵢ = i/n, exact at both ends.
-pub(crate) fn grid_time(i: usize, n: usize) -> f64 {
-    i as f64 / n as f64
-}
+impl Direction {
+    /// The span `(t0, t1)` of a solve in this direction.
+    pub(crate) fn span(self) -> (f64, f64) {
+        match self {
+            Direction::Forward => (0.0, 1.0),
+            Direction::Backward => (1.0, 0.0),
+        }
+    }
 
-/// The (t, h) pairs of a fixed grid walked in `dir`.
-pub(crate) fn grid_steps(n: usize, dir: Direction) -> impl Iterator<Item = (f64, f64)> {
-    (0..n).map(move |k| match dir {
-        Direction::Forward => {
-            let t = grid_time(k, n);
-            (t, grid_time(k + 1, n) - t)
-        }
-        Direction::Backward => {
-            let t = grid_time(n - k, n);
-            (t, grid_time(n - k - 1, n) - t)
-        }
-    })
+    /// The fixed grid of `n` steps over [0, 1] walked in this direction: tᵢ = i/n, exact at
+    /// both ends, the backward grid being the forward one reversed.
+    pub(crate) fn grid(self, n: usize) -> StepGrid {
+        let (t0, t1) = self.span();
+        StepGrid::uniform(t0, t1, n)
+    }
 }
 
 enum Solver {
@@ -188,23 +189,96 @@ impl Integrator {
         };
         match &mut self.solvers[idx].1 {
             Solver::Fixed { stepper, steps } => {
-                for (t, h) in grid_steps(*steps, dir) {
-                    stepper.step(&mut rhs, t, state, h);
-                }
-                if state.iter().all(|v| v.is_finite()) {
-                    Ok(())
-                } else {
-                    Err(DsError::NonFinite { what: "flow state" })
+                let (t0, t1) = dir.span();
+                match stepper.solve(&mut rhs, t0, t1, state, FixedSteps::Count(*steps)) {
+                    Ok(_) => Ok(()),
+                    Err(SolveError::NonFinite { .. }) => {
+                        Err(DsError::NonFinite { what: "flow state" })
+                    }
+                    Err(e) => Err(e.into()),
                 }
             }
             Solver::Adaptive(solver) => {
-                let (t0, t1) = match dir {
-                    Direction::Forward => (0.0, 1.0),
-                    Direction::Backward => (1.0, 0.0),
-                };
+                let (t0, t1) = dir.span();
                 solver.solve(&mut rhs, t0, t1, state)?;
                 Ok(())
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A non-autonomous linear right-hand side (pure in `t` and `y`).
+    fn rhs(t: f64, y: &[f64], dy: &mut [f64]) {
+        for (i, d) in dy.iter_mut().enumerate() {
+            let j = (i + 1) % y.len();
+            *d = (1.0 + t) * y[j] - 0.3 * y[i] + t * t;
+        }
+    }
+
+    #[test]
+    fn fixed_grid_matches_stepping_over_i_over_n_bit_for_bit() {
+        // The grid this crate used to build itself: tᵢ = i/n walked forward, and
+        // t = (n − k)/n with h = (n − k − 1)/n − (n − k)/n backward.
+        for method in Method::ALL {
+            for steps in [1usize, 7, 10] {
+                let scheme = Integration::Fixed { method, steps };
+                let mut integrator = Integrator::new(scheme);
+                let mut stepper = FixedStepper::new(method.tableau(), 3);
+                for dir in [Direction::Forward, Direction::Backward] {
+                    let mut y = vec![0.4, -1.2, 2.0];
+                    integrator.solve(rhs, &mut y, dir).unwrap();
+                    let mut by_hand = vec![0.4, -1.2, 2.0];
+                    let n = steps as f64;
+                    for k in 0..steps {
+                        let (a, b) = match dir {
+                            Direction::Forward => (k, k + 1),
+                            Direction::Backward => (steps - k, steps - k - 1),
+                        };
+                        let t = a as f64 / n;
+                        stepper.step(rhs, t, &mut by_hand, b as f64 / n - t);
+                    }
+                    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(bits(&y), bits(&by_hand), "{method} × {steps}, {dir:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn fixed_blow_up_is_a_non_finite_flow_state() {
+        let mut integrator = Integrator::new(Integration::default());
+        let mut y = vec![1.0];
+        let err = integrator
+            .solve(
+                |_t, y, dy| dy[0] = 1e200 * y[0] * y[0],
+                &mut y,
+                Direction::Forward,
+            )
+            .unwrap_err();
+        assert!(
+            matches!(err, DsError::NonFinite { what: "flow state" }),
+            "{err:?}"
+        );
+    }
+
+    #[test]
+    fn adaptive_error_lists_the_embedded_pairs() {
+        let scheme = Integration::Adaptive {
+            method: Method::Rk4,
+            rtol: 1e-6,
+            atol: 1e-6,
+        };
+        let msg = scheme.validate().unwrap_err().to_string();
+        for m in Method::adaptive() {
+            assert!(msg.contains(m.name()), "{msg}");
+        }
+        assert!(
+            msg.contains("adaptive-heun, fehlberg2, bosh3, dopri5, dopri8"),
+            "{msg}"
+        );
     }
 }

@@ -16,7 +16,7 @@ use std::rc::Rc;
 use neural_field::{Matrix, NetParams, Network, Tape, Var};
 use ode_solvers::{State, Tableau, rk_step};
 
-use crate::integration::{Direction, grid_steps};
+use crate::integration::Direction;
 
 /// A batch state on a shared tape: `parts = [z, w₁, …, w_k]`, each B × d.
 #[derive(Clone)]
@@ -26,18 +26,27 @@ pub(crate) struct TapeState {
 }
 
 impl State for TapeState {
-    fn add_scaled(&self, terms: &[(f64, &Self)]) -> Self {
-        let mut tape = self.tape.borrow_mut();
-        let parts = (0..self.parts.len())
-            .map(|i| {
-                let ti: Vec<(f64, Var)> = terms.iter().map(|(c, s)| (*c, s.parts[i])).collect();
-                tape.lincomb(Some(self.parts[i]), &ti)
-            })
-            .collect();
-        TapeState {
-            tape: Rc::clone(&self.tape),
-            parts,
+    /// One `lincomb` node per part, `partᵢ + Σ c·xᵢ`, which becomes the part (no node for an
+    /// empty term list).
+    fn add_scaled_assign(&mut self, terms: &[(f64, &Self)]) {
+        if terms.is_empty() {
+            return;
         }
+        let mut tape = self.tape.borrow_mut();
+        let mut ti: Vec<(f64, Var)> = Vec::with_capacity(terms.len());
+        for (i, part) in self.parts.iter_mut().enumerate() {
+            ti.clear();
+            ti.extend(terms.iter().map(|(c, s)| (*c, s.parts[i])));
+            *part = tape.lincomb(Some(*part), &ti);
+        }
+    }
+
+    /// Reassigns the parts to `other`'s nodes (and its tape); records nothing.
+    fn copy_from(&mut self, other: &Self) {
+        if !Rc::ptr_eq(&self.tape, &other.tape) {
+            self.tape = Rc::clone(&other.tape);
+        }
+        self.parts.clone_from(&other.parts);
     }
 
     fn is_finite(&self) -> bool {
@@ -145,7 +154,7 @@ impl Segment<'_> {
         let mut tapes = Vec::new();
         states.push(start);
         let mut keep = true;
-        for (t, h) in grid_steps(self.steps, self.dir) {
+        for (t, h) in self.dir.grid(self.steps).steps() {
             let step = self.step_on_tape(states.last().expect("at least the start"), t, h);
             let next = {
                 let tape = step.tape.borrow();
@@ -175,7 +184,7 @@ impl Segment<'_> {
         mut adjoint: Vec<Matrix>,
         grad: &mut [f64],
     ) -> Vec<Matrix> {
-        let steps: Vec<(f64, f64)> = grid_steps(self.steps, self.dir).collect();
+        let steps: Vec<(f64, f64)> = self.dir.grid(self.steps).steps().collect();
         for (n, &(t, h)) in steps.iter().enumerate().rev() {
             let recomputed;
             let step = match checkpoints.tapes.get(n) {
@@ -192,5 +201,69 @@ impl Segment<'_> {
             adjoint = step.inputs.iter().map(|&v| g.get_or_zeros(v)).collect();
         }
         adjoint
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn state(tape: &Rc<RefCell<Tape>>, parts: &[&[f64]]) -> TapeState {
+        let mut tp = tape.borrow_mut();
+        let parts = parts
+            .iter()
+            .map(|p| tp.leaf(Matrix::from_slice(1, p.len(), p)))
+            .collect();
+        TapeState {
+            tape: Rc::clone(tape),
+            parts,
+        }
+    }
+
+    fn values(s: &TapeState) -> Vec<Vec<f64>> {
+        let tape = s.tape.borrow();
+        s.parts
+            .iter()
+            .map(|&v| tape.value(v).as_slice().to_vec())
+            .collect()
+    }
+
+    #[test]
+    fn in_place_ops_build_one_node_per_part_and_match_f64() {
+        let tape = Rc::new(RefCell::new(Tape::new()));
+        let y = state(&tape, &[&[1.0, 2.0], &[0.5, -0.25]]);
+        let k1 = state(&tape, &[&[0.3, -0.7], &[1.5, 2.5]]);
+        let k2 = state(&tape, &[&[-1.1, 0.9], &[0.125, 4.0]]);
+        let nodes = tape.borrow().len();
+
+        // copy_from records nothing and takes over the parts.
+        let mut out = k2.clone();
+        out.copy_from(&y);
+        assert_eq!(tape.borrow().len(), nodes);
+        assert_eq!(out.parts, y.parts);
+
+        let (c1, c2) = (0.1 * 0.75, -2.0 / 3.0);
+        out.add_scaled_assign(&[(c1, &k1), (c2, &k2)]);
+        assert_eq!(tape.borrow().len(), nodes + 2, "one lincomb per part");
+        let (vy, v1, v2) = (values(&y), values(&k1), values(&k2));
+        let expected: Vec<Vec<f64>> = (0..2)
+            .map(|p| {
+                (0..2)
+                    .map(|i| vy[p][i] + c1 * v1[p][i] + c2 * v2[p][i])
+                    .collect()
+            })
+            .collect();
+        let bits =
+            |v: &[Vec<f64>]| -> Vec<u64> { v.iter().flatten().map(|x| x.to_bits()).collect() };
+        assert_eq!(bits(&values(&out)), bits(&expected));
+        // add_scaled is the same node structure on a fresh value.
+        let fresh = y.add_scaled(&[(c1, &k1), (c2, &k2)]);
+        assert_eq!(bits(&values(&fresh)), bits(&expected));
+        // The inputs are unchanged; an empty term list records nothing.
+        assert_eq!(bits(&values(&y)), bits(&vy));
+        let n = tape.borrow().len();
+        out.add_scaled_assign(&[]);
+        assert_eq!(tape.borrow().len(), n);
+        assert!(out.is_finite());
     }
 }

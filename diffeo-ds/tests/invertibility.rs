@@ -70,7 +70,7 @@ fn reconstruction_error_of_every_solver_shrinks_at_its_order() {
         Method::Rk4,
         Method::Rk4Classic,
     ] {
-        let order = f64::from(method.tableau().order);
+        let order = f64::from(method.tableau().order());
         let (coarse, fine) = (
             worst(Integration::Fixed { method, steps: 10 }),
             worst(Integration::Fixed { method, steps: 40 }),

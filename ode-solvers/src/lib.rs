@@ -7,11 +7,12 @@ pub mod problems;
 mod slice;
 mod solve;
 pub mod state;
+mod stepper;
 mod tableau;
 
 pub use error::SolveError;
-pub use options::{AdaptiveOptions, Controller, FixedSteps, Stats};
+pub use options::{AdaptiveOptions, Controller, FixedSteps, Stats, StepGrid};
 pub use slice::{AdaptiveSolver, FixedStepper};
 pub use solve::{Solution, Trajectory, rk_step, solve_adaptive, solve_adaptive_at, solve_fixed};
 pub use state::{ErrorNorm, State, VectorSpace};
-pub use tableau::{Interpolant, Method, Tableau, UnknownMethod};
+pub use tableau::{Interpolant, Method, TABLEAU_TOLERANCE, Tableau, TableauError, UnknownMethod};

@@ -26,13 +26,17 @@ pub enum FixedSteps {
 }
 
 impl FixedSteps {
-    /// Number of steps and nominal signed step size for the span `t0 → t1`.
-    pub(crate) fn plan(self, t0: f64, t1: f64) -> Result<(usize, f64), SolveError> {
+    /// The step grid of this division of the span `t0 → t1`.
+    ///
+    /// # Errors
+    /// [`SolveError::InvalidInput`] for a non-finite span, a zero step count or a step size
+    /// that is not finite and positive.
+    pub fn grid(self, t0: f64, t1: f64) -> Result<StepGrid, SolveError> {
         check_span(t0, t1)?;
         let span = t1 - t0;
         match self {
             FixedSteps::Count(0) => Err(SolveError::InvalidInput("step count must be ≥ 1".into())),
-            FixedSteps::Count(n) => Ok((n, span / n as f64)),
+            FixedSteps::Count(n) => Ok(StepGrid::uniform(t0, t1, n)),
             FixedSteps::Size(h) if !(h.is_finite() && h > 0.0) => Err(SolveError::InvalidInput(
                 format!("step size must be finite and > 0, got {h}"),
             )),
@@ -43,15 +47,108 @@ impl FixedSteps {
                 if n > usize::MAX as f64 / 2.0 {
                     return Err(SolveError::InvalidInput(format!("step size {h} too small")));
                 }
-                Ok((n as usize, h.copysign(span)))
+                Ok(StepGrid {
+                    t0,
+                    t1,
+                    n: n as usize,
+                    size: Some(h.copysign(span)),
+                })
             }
         }
     }
 }
 
-/// Time of fixed step `i` of `n`: `t0 + i·h`, and exactly `t1` at `i = n`.
-pub(crate) fn grid_time(t0: f64, t1: f64, h: f64, i: usize, n: usize) -> f64 {
-    if i == n { t1 } else { t0 + i as f64 * h }
+/// The step points of a fixed-step solve: `n` steps from `t0` to `t1` (either direction),
+/// exact at both ends.
+///
+/// [`StepGrid::uniform`] (what [`FixedSteps::Count`] uses) places the points at
+/// `tᵢ = lo + (hi − lo)·j/n` over the ordered span `lo < hi`, with `j = i` forwards and
+/// `j = n − i` backwards, so the backward grid visits the forward grid's points in reverse, bit
+/// for bit (on `[0, 1]`: `tᵢ = i/n` both ways). A grid from [`FixedSteps::Size`] has the points
+/// `t0 + i·h` and a last step shortened to land on `t1`.
+///
+/// ```
+/// use ode_solvers::StepGrid;
+/// let fwd: Vec<(f64, f64)> = StepGrid::uniform(0.0, 1.0, 10).steps().collect();
+/// let mut back: Vec<f64> = StepGrid::uniform(1.0, 0.0, 10).points().collect();
+/// back.reverse();
+/// assert_eq!(fwd[3].0.to_bits(), (3.0f64 / 10.0).to_bits());
+/// assert!(StepGrid::uniform(0.0, 1.0, 10).points().zip(back).all(|(a, b)| a.to_bits() == b.to_bits()));
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepGrid {
+    t0: f64,
+    t1: f64,
+    n: usize,
+    /// Signed step of a [`FixedSteps::Size`] grid; `None` for a uniform one.
+    size: Option<f64>,
+}
+
+impl StepGrid {
+    /// `n` equal steps from `t0` to `t1` on the exact grid described above (`n = 0`: no steps).
+    pub fn uniform(t0: f64, t1: f64, n: usize) -> Self {
+        Self {
+            t0,
+            t1,
+            n,
+            size: None,
+        }
+    }
+
+    /// Number of steps.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// True for a grid without steps.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Start of the span.
+    pub fn start(&self) -> f64 {
+        self.t0
+    }
+
+    /// End of the span.
+    pub fn end(&self) -> f64 {
+        self.t1
+    }
+
+    /// Point `i` (`0 ≤ i ≤ len()`): `t0` at `i = 0`, exactly `t1` at `i = len()`.
+    pub fn time(&self, i: usize) -> f64 {
+        let n = self.n;
+        if i == 0 {
+            return self.t0;
+        }
+        if i >= n {
+            return self.t1;
+        }
+        match self.size {
+            Some(h) => self.t0 + i as f64 * h,
+            None => {
+                let (lo, hi, j) = if self.t1 >= self.t0 {
+                    (self.t0, self.t1, i)
+                } else {
+                    (self.t1, self.t0, n - i)
+                };
+                lo + (hi - lo) * j as f64 / n as f64
+            }
+        }
+    }
+
+    /// The `len() + 1` points `t₀, …, tₙ`.
+    pub fn points(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..=self.n).map(|i| self.time(i))
+    }
+
+    /// The steps as `(tᵢ, tᵢ₊₁ − tᵢ)`, in order.
+    pub fn steps(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        (0..self.n).map(|i| {
+            let t = self.time(i);
+            (t, self.time(i + 1) - t)
+        })
+    }
 }
 
 /// Admits the next adaptive step from `t` with signed size `h` towards `t1` (`dir` = ±1): the
@@ -220,7 +317,7 @@ impl AdaptiveOptions {
         if !tab.is_adaptive() {
             return bad(format!(
                 "method `{}` has no error estimate; use a fixed-step solve",
-                tab.name
+                tab.name()
             ));
         }
         if !(self.rtol.is_finite() && self.atol.is_finite() && self.rtol >= 0.0 && self.atol >= 0.0)

@@ -29,36 +29,332 @@ pub enum Interpolant {
 }
 
 /// A Butcher tableau plus what the solvers need to know about it.
+///
+/// Built by [`Tableau::new`] (which validates the coefficients) and optionally
+/// [`Tableau::with_embedded`] / [`Tableau::with_error_weights`] and
+/// [`Tableau::with_interpolant`]; the fields are read through accessors. Whether the method is
+/// FSAL and whether it is adaptive are derived from the coefficients, never stated by hand.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Tableau {
-    /// Method name (torchdiffeq spelling, see [`Method`]).
-    pub name: &'static str,
-    /// Strictly lower-triangular coupling coefficients: `a[i]` has `i` entries `aᵢ₀..aᵢ,ᵢ₋₁`.
-    pub a: Vec<Vec<f64>>,
-    /// Weights of the propagated solution.
-    pub b: Vec<f64>,
-    /// Nodes (`c[0] = 0`).
-    pub c: Vec<f64>,
-    /// Error weights `eᵢ = bᵢ − b̂ᵢ` of the embedded solution, for adaptive methods.
-    pub b_err: Option<Vec<f64>>,
-    /// Order `p` of the propagated solution.
-    pub order: u32,
-    /// Order `p̂` of the embedded solution (`None` for fixed-step methods).
-    pub err_order: Option<u32>,
-    /// First Same As Last: the last stage is `f(t + h, y₁)` (`c_s = 1`, `a_s = b`), so it is the
-    /// next step's first stage.
-    pub fsal: bool,
-    /// Dense output formula.
-    pub interpolant: Interpolant,
+    name: &'static str,
+    a: Vec<Vec<f64>>,
+    b: Vec<f64>,
+    c: Vec<f64>,
+    b_err: Option<Vec<f64>>,
+    order: u32,
+    err_order: Option<u32>,
+    /// Cached [`Tableau::derive_fsal`] of the coefficients.
+    fsal: bool,
+    interpolant: Interpolant,
+}
+
+/// Tolerance of the consistency checks of [`Tableau::new`] (row sums, weight sums).
+pub const TABLEAU_TOLERANCE: f64 = 1e-14;
+
+/// What is wrong with a tableau's coefficients ([`Tableau::new`] and the `with_*` builders).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum TableauError {
+    /// A coefficient array has the wrong length (`what` names it: `"c"`, `"A row 2"`, …).
+    #[error("tableau `{name}`: {what} has {found} entries, expected {expected}")]
+    Shape {
+        /// Method name.
+        name: &'static str,
+        /// The array that is the wrong size.
+        what: String,
+        /// Its expected length.
+        expected: usize,
+        /// Its actual length.
+        found: usize,
+    },
+    /// A coefficient is NaN or infinite.
+    #[error("tableau `{name}`: {what} is not finite")]
+    NonFinite {
+        /// Method name.
+        name: &'static str,
+        /// The coefficient (`"A[2][1]"`, `"b[0]"`, …).
+        what: String,
+    },
+    /// `Σⱼ aᵢⱼ ≠ cᵢ` (the stage would not be consistent).
+    #[error("tableau `{name}`: row {row} of A sums to {sum}, but c[{row}] = {c}")]
+    RowSum {
+        /// Method name.
+        name: &'static str,
+        /// Stage index.
+        row: usize,
+        /// The row sum.
+        sum: f64,
+        /// The node.
+        c: f64,
+    },
+    /// `Σ bᵢ ≠ 1`.
+    #[error("tableau `{name}`: the weights b sum to {sum}, not 1")]
+    WeightSum {
+        /// Method name.
+        name: &'static str,
+        /// The sum.
+        sum: f64,
+    },
+    /// `Σ b̂ᵢ ≠ 1` for the embedded solution.
+    #[error("tableau `{name}`: the embedded weights b̂ sum to {sum}, not 1")]
+    EmbeddedWeightSum {
+        /// Method name.
+        name: &'static str,
+        /// The sum.
+        sum: f64,
+    },
+    /// A method order of zero.
+    #[error("tableau `{name}`: {what} must be ≥ 1")]
+    ZeroOrder {
+        /// Method name.
+        name: &'static str,
+        /// `"order"` or `"embedded order"`.
+        what: &'static str,
+    },
+    /// Dormand–Prince dense output on a tableau it does not belong to.
+    #[error(
+        "tableau `{name}`: the Dormand–Prince interpolant needs a 7-stage FSAL method, got {stages} stages{}",
+        if *fsal { "" } else { " (not FSAL)" }
+    )]
+    Interpolant {
+        /// Method name.
+        name: &'static str,
+        /// Stage count.
+        stages: usize,
+        /// Whether the tableau is FSAL.
+        fsal: bool,
+    },
+}
+
+fn check_finite(name: &'static str, what: &str, v: &[f64]) -> Result<(), TableauError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(i) => Err(TableauError::NonFinite {
+            name,
+            what: format!("{what}[{i}]"),
+        }),
+        None => Ok(()),
+    }
+}
+
+fn check_len(
+    name: &'static str,
+    what: &str,
+    v: &[f64],
+    expected: usize,
+) -> Result<(), TableauError> {
+    if v.len() == expected {
+        Ok(())
+    } else {
+        Err(TableauError::Shape {
+            name,
+            what: what.to_string(),
+            expected,
+            found: v.len(),
+        })
+    }
 }
 
 impl Tableau {
+    /// A fixed-step method from its coefficients: `a[i]` holds the `i` entries `aᵢ₀..aᵢ,ᵢ₋₁`
+    /// (strictly lower triangular), `b` and `c` one entry per stage, `order` the order `p`.
+    /// Dense output is cubic Hermite.
+    ///
+    /// ```
+    /// use ode_solvers::{Tableau, TableauError};
+    /// let heun = Tableau::new("heun", vec![vec![], vec![1.0]], vec![0.5, 0.5], vec![0.0, 1.0], 2);
+    /// assert!(heun.is_ok());
+    /// let bad = Tableau::new("bad", vec![vec![], vec![0.5]], vec![0.5, 0.5], vec![0.0, 1.0], 2);
+    /// assert!(matches!(bad, Err(TableauError::RowSum { row: 1, .. })));
+    /// ```
+    ///
+    /// # Errors
+    /// [`TableauError`] naming the first inconsistency: array lengths, non-finite entries,
+    /// `Σⱼ aᵢⱼ ≠ cᵢ` or `Σ bᵢ ≠ 1` (beyond [`TABLEAU_TOLERANCE`]), or `order = 0`.
+    pub fn new(
+        name: &'static str,
+        a: Vec<Vec<f64>>,
+        b: Vec<f64>,
+        c: Vec<f64>,
+        order: u32,
+    ) -> Result<Self, TableauError> {
+        let s = b.len();
+        if s == 0 {
+            return Err(TableauError::Shape {
+                name,
+                what: "b".into(),
+                expected: 1,
+                found: 0,
+            });
+        }
+        if a.len() != s {
+            return Err(TableauError::Shape {
+                name,
+                what: "A (rows)".into(),
+                expected: s,
+                found: a.len(),
+            });
+        }
+        check_len(name, "c", &c, s)?;
+        check_finite(name, "b", &b)?;
+        check_finite(name, "c", &c)?;
+        for (i, row) in a.iter().enumerate() {
+            check_len(name, &format!("A row {i}"), row, i)?;
+            check_finite(name, &format!("A[{i}]"), row)?;
+            let sum: f64 = row.iter().sum();
+            if (sum - c[i]).abs() > TABLEAU_TOLERANCE {
+                return Err(TableauError::RowSum {
+                    name,
+                    row: i,
+                    sum,
+                    c: c[i],
+                });
+            }
+        }
+        let sum: f64 = b.iter().sum();
+        if (sum - 1.0).abs() > TABLEAU_TOLERANCE {
+            return Err(TableauError::WeightSum { name, sum });
+        }
+        if order == 0 {
+            return Err(TableauError::ZeroOrder {
+                name,
+                what: "order",
+            });
+        }
+        let fsal = Self::derive_fsal(&a, &b, &c);
+        Ok(Self {
+            name,
+            a,
+            b,
+            c,
+            b_err: None,
+            order,
+            err_order: None,
+            fsal,
+            interpolant: Interpolant::CubicHermite,
+        })
+    }
+
+    /// Makes this an embedded pair with the embedded weights `b̂` of order `err_order`
+    /// (error weights `eᵢ = bᵢ − b̂ᵢ`).
+    ///
+    /// # Errors
+    /// [`TableauError`] if `b̂` has the wrong length, a non-finite entry, `Σ b̂ᵢ ≠ 1`, or
+    /// `err_order = 0`.
+    pub fn with_embedded(self, b_hat: &[f64], err_order: u32) -> Result<Self, TableauError> {
+        check_len(self.name, "b̂", b_hat, self.stages())?;
+        check_finite(self.name, "b̂", b_hat)?;
+        let e: Vec<f64> = self.b.iter().zip(b_hat).map(|(b, bh)| b - bh).collect();
+        self.with_error_weights(e, err_order)
+    }
+
+    /// Makes this an embedded pair from its error weights `eᵢ = bᵢ − b̂ᵢ` directly (as
+    /// published for Dormand–Prince 5(4)), with embedded order `err_order`.
+    ///
+    /// # Errors
+    /// [`TableauError`] if `e` has the wrong length, a non-finite entry, the implied
+    /// `b̂ = b − e` does not sum to 1, or `err_order = 0`.
+    pub fn with_error_weights(mut self, e: Vec<f64>, err_order: u32) -> Result<Self, TableauError> {
+        let name = self.name;
+        check_len(name, "e", &e, self.stages())?;
+        check_finite(name, "e", &e)?;
+        let sum: f64 = self.b.iter().zip(&e).map(|(b, e)| b - e).sum();
+        if (sum - 1.0).abs() > TABLEAU_TOLERANCE {
+            return Err(TableauError::EmbeddedWeightSum { name, sum });
+        }
+        if err_order == 0 {
+            return Err(TableauError::ZeroOrder {
+                name,
+                what: "embedded order",
+            });
+        }
+        self.b_err = Some(e);
+        self.err_order = Some(err_order);
+        Ok(self)
+    }
+
+    /// Replaces the dense-output formula.
+    ///
+    /// # Errors
+    /// [`TableauError::Interpolant`] for [`Interpolant::Dopri5`] on a tableau that is not a
+    /// 7-stage FSAL method.
+    pub fn with_interpolant(mut self, interpolant: Interpolant) -> Result<Self, TableauError> {
+        if matches!(interpolant, Interpolant::Dopri5 { .. }) && !(self.stages() == 7 && self.fsal) {
+            return Err(TableauError::Interpolant {
+                name: self.name,
+                stages: self.stages(),
+                fsal: self.fsal,
+            });
+        }
+        self.interpolant = interpolant;
+        Ok(self)
+    }
+
+    /// First Same As Last from the coefficients: the last node is 1 and the last row of `A`
+    /// equals `b` (whose last entry is then 0), so the last stage is `f(t + h, y₁)`.
+    // Exact comparisons: the shortcut replaces the last stage by `f(t + h, y₁)`, which is that
+    // stage only if the coefficients are the same numbers.
+    #[allow(clippy::float_cmp)]
+    fn derive_fsal(a: &[Vec<f64>], b: &[f64], c: &[f64]) -> bool {
+        let s = b.len();
+        s >= 2
+            && c[s - 1] == 1.0
+            && b[s - 1] == 0.0
+            && a[s - 1].iter().zip(&b[..s - 1]).all(|(a, b)| a == b)
+    }
+
+    /// Method name (torchdiffeq spelling, see [`Method`]).
+    pub fn name(&self) -> &'static str {
+        self.name
+    }
+
+    /// Strictly lower-triangular coupling coefficients: `a()[i]` has `i` entries
+    /// `aᵢ₀..aᵢ,ᵢ₋₁`.
+    pub fn a(&self) -> &[Vec<f64>] {
+        &self.a
+    }
+
+    /// Weights of the propagated solution.
+    pub fn b(&self) -> &[f64] {
+        &self.b
+    }
+
+    /// Nodes (`c[0] = 0`).
+    pub fn c(&self) -> &[f64] {
+        &self.c
+    }
+
+    /// Error weights `eᵢ = bᵢ − b̂ᵢ` of the embedded solution (adaptive methods only).
+    pub fn b_err(&self) -> Option<&[f64]> {
+        self.b_err.as_deref()
+    }
+
+    /// Order `p` of the propagated solution.
+    pub fn order(&self) -> u32 {
+        self.order
+    }
+
+    /// Order `p̂` of the embedded solution (`None` for fixed-step methods).
+    pub fn err_order(&self) -> Option<u32> {
+        self.err_order
+    }
+
+    /// First Same As Last (derived from the coefficients): the last stage is `f(t + h, y₁)`,
+    /// so it is the next step's first stage.
+    pub fn is_fsal(&self) -> bool {
+        self.fsal
+    }
+
+    /// Dense output formula.
+    pub fn interpolant(&self) -> &Interpolant {
+        &self.interpolant
+    }
+
     /// Number of stages `s`.
     pub fn stages(&self) -> usize {
         self.b.len()
     }
 
-    /// True for an embedded pair (usable by the adaptive solvers).
+    /// True for an embedded pair (usable by the adaptive solvers): an embedded `b̂` exists.
     pub fn is_adaptive(&self) -> bool {
         self.b_err.is_some()
     }
@@ -73,55 +369,35 @@ impl Tableau {
     /// for checking both orders of a pair; `None` for fixed-step methods.
     pub fn embedded_solution(&self) -> Option<Tableau> {
         let e = self.b_err.as_ref()?;
-        let b_hat = self.b.iter().zip(e).map(|(b, e)| b - e).collect();
+        let b_hat: Vec<f64> = self.b.iter().zip(e).map(|(b, e)| b - e).collect();
+        let fsal = Self::derive_fsal(&self.a, &b_hat, &self.c);
         Some(Tableau {
             b: b_hat,
             b_err: None,
             order: self.err_order?,
             err_order: None,
-            fsal: false,
+            fsal,
             interpolant: Interpolant::CubicHermite,
             ..self.clone()
         })
     }
 
+    /// A shipped fixed-step method (its coefficients are checked by the tests).
     fn fixed(name: &'static str, a: Vec<Vec<f64>>, b: Vec<f64>, c: Vec<f64>, order: u32) -> Self {
-        Self {
-            name,
-            a,
-            b,
-            c,
-            b_err: None,
-            order,
-            err_order: None,
-            fsal: false,
-            interpolant: Interpolant::CubicHermite,
-        }
+        Self::new(name, a, b, c, order).expect("a shipped tableau is valid")
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// A shipped embedded pair.
     fn embedded(
         name: &'static str,
-        a: Vec<Vec<f64>>,
-        b: Vec<f64>,
+        (a, b, c): (Vec<Vec<f64>>, Vec<f64>, Vec<f64>),
         b_hat: &[f64],
-        c: Vec<f64>,
         order: u32,
         err_order: u32,
-        fsal: bool,
     ) -> Self {
-        let e = b.iter().zip(b_hat).map(|(b, bh)| b - bh).collect();
-        Self {
-            name,
-            a,
-            b,
-            c,
-            b_err: Some(e),
-            order,
-            err_order: Some(err_order),
-            fsal,
-            interpolant: Interpolant::CubicHermite,
-        }
+        Self::new(name, a, b, c, order)
+            .and_then(|t| t.with_embedded(b_hat, err_order))
+            .expect("a shipped tableau is valid")
     }
 
     /// Forward Euler, order 1 (Euler 1768).
@@ -195,13 +471,10 @@ impl Tableau {
     pub fn adaptive_heun() -> Self {
         Self::embedded(
             "adaptive-heun",
-            vec![vec![], vec![1.0]],
-            vec![0.5, 0.5],
+            (vec![vec![], vec![1.0]], vec![0.5, 0.5], vec![0.0, 1.0]),
             &[1.0, 0.0],
-            vec![0.0, 1.0],
             2,
             1,
-            false,
         )
     }
 
@@ -211,13 +484,14 @@ impl Tableau {
     pub fn fehlberg2() -> Self {
         Self::embedded(
             "fehlberg2",
-            vec![vec![], vec![0.5], vec![1.0 / 256.0, 255.0 / 256.0]],
-            vec![1.0 / 512.0, 255.0 / 256.0, 1.0 / 512.0],
+            (
+                vec![vec![], vec![0.5], vec![1.0 / 256.0, 255.0 / 256.0]],
+                vec![1.0 / 512.0, 255.0 / 256.0, 1.0 / 512.0],
+                vec![0.0, 0.5, 1.0],
+            ),
             &[1.0 / 256.0, 255.0 / 256.0, 0.0],
-            vec![0.0, 0.5, 1.0],
             2,
             1,
-            false,
         )
     }
 
@@ -225,18 +499,19 @@ impl Tableau {
     pub fn bosh3() -> Self {
         Self::embedded(
             "bosh3",
-            vec![
-                vec![],
-                vec![0.5],
-                vec![0.0, 0.75],
-                vec![2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0],
-            ],
-            vec![2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0],
+            (
+                vec![
+                    vec![],
+                    vec![0.5],
+                    vec![0.0, 0.75],
+                    vec![2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0],
+                ],
+                vec![2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0],
+                vec![0.0, 0.5, 0.75, 1.0],
+            ),
             &[7.0 / 24.0, 0.25, 1.0 / 3.0, 0.125],
-            vec![0.0, 0.5, 0.75, 1.0],
             3,
             2,
-            true,
         )
     }
 
@@ -253,54 +528,49 @@ impl Tableau {
             11.0 / 84.0,
             0.0,
         ];
-        Self {
-            name: "dopri5",
-            a: vec![
-                vec![],
-                vec![1.0 / 5.0],
-                vec![3.0 / 40.0, 9.0 / 40.0],
-                vec![44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
-                vec![
-                    19372.0 / 6561.0,
-                    -25360.0 / 2187.0,
-                    64448.0 / 6561.0,
-                    -212.0 / 729.0,
-                ],
-                vec![
-                    9017.0 / 3168.0,
-                    -355.0 / 33.0,
-                    46732.0 / 5247.0,
-                    49.0 / 176.0,
-                    -5103.0 / 18656.0,
-                ],
-                b[..6].to_vec(),
+        let a = vec![
+            vec![],
+            vec![1.0 / 5.0],
+            vec![3.0 / 40.0, 9.0 / 40.0],
+            vec![44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0],
+            vec![
+                19372.0 / 6561.0,
+                -25360.0 / 2187.0,
+                64448.0 / 6561.0,
+                -212.0 / 729.0,
             ],
-            b,
-            c: vec![0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0],
-            b_err: Some(vec![
-                71.0 / 57600.0,
-                0.0,
-                -71.0 / 16695.0,
-                71.0 / 1920.0,
-                -17253.0 / 339200.0,
-                22.0 / 525.0,
-                -1.0 / 40.0,
-            ]),
-            order: 5,
-            err_order: Some(4),
-            fsal: true,
-            interpolant: Interpolant::Dopri5 {
-                d: [
-                    -12715105075.0 / 11282082432.0,
-                    0.0,
-                    87487479700.0 / 32700410799.0,
-                    -10690763975.0 / 1880347072.0,
-                    701980252875.0 / 199316789632.0,
-                    -1453857185.0 / 822651844.0,
-                    69997945.0 / 29380423.0,
-                ],
-            },
-        }
+            vec![
+                9017.0 / 3168.0,
+                -355.0 / 33.0,
+                46732.0 / 5247.0,
+                49.0 / 176.0,
+                -5103.0 / 18656.0,
+            ],
+            b[..6].to_vec(),
+        ];
+        let c = vec![0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+        let e = vec![
+            71.0 / 57600.0,
+            0.0,
+            -71.0 / 16695.0,
+            71.0 / 1920.0,
+            -17253.0 / 339200.0,
+            22.0 / 525.0,
+            -1.0 / 40.0,
+        ];
+        let d = [
+            -12715105075.0 / 11282082432.0,
+            0.0,
+            87487479700.0 / 32700410799.0,
+            -10690763975.0 / 1880347072.0,
+            701980252875.0 / 199316789632.0,
+            -1453857185.0 / 822651844.0,
+            69997945.0 / 29380423.0,
+        ];
+        Self::new("dopri5", a, b, c, 5)
+            .and_then(|t| t.with_error_weights(e, 4))
+            .and_then(|t| t.with_interpolant(Interpolant::Dopri5 { d }))
+            .expect("a shipped tableau is valid")
     }
 
     /// Dormand–Prince 8(7), 13 stages: RK8(7)13M of Prince & Dormand 1981 ("High order embedded
@@ -437,7 +707,7 @@ impl Tableau {
             1.0,
             1.0,
         ];
-        Self::embedded("dopri8", a, b, &b_hat, c, 8, 7, false)
+        Self::embedded("dopri8", (a, b, c), &b_hat, 8, 7)
     }
 }
 
@@ -518,16 +788,22 @@ impl Method {
         }
     }
 
-    /// True for the embedded pairs (adaptive step size).
+    /// True for the embedded pairs (adaptive step size), read off the tableau.
     pub fn is_adaptive(self) -> bool {
-        matches!(
-            self,
-            Method::AdaptiveHeun
-                | Method::Fehlberg2
-                | Method::Bosh3
-                | Method::Dopri5
-                | Method::Dopri8
-        )
+        self.tableau().is_adaptive()
+    }
+
+    /// The embedded pairs among [`Method::ALL`], in that order.
+    pub fn adaptive() -> impl Iterator<Item = Method> {
+        Method::ALL.into_iter().filter(|m| m.is_adaptive())
+    }
+
+    /// The names of the embedded pairs, comma separated (for error messages).
+    pub fn adaptive_names() -> String {
+        Method::adaptive()
+            .map(Method::name)
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// Other accepted spellings: `rk4-38` names Kutta's 3/8 rule unambiguously (torchdiffeq's

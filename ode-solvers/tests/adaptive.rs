@@ -180,8 +180,10 @@ fn dense_output_is_accurate_between_steps() {
 fn dopri5_interpolant_beats_hermite() {
     // Same steps, two interpolants: the fourth-order one is more accurate mid-step.
     let dp = Method::Dopri5.tableau();
-    let mut hermite = dp.clone();
-    hermite.interpolant = ode_solvers::Interpolant::CubicHermite;
+    let hermite = dp
+        .clone()
+        .with_interpolant(ode_solvers::Interpolant::CubicHermite)
+        .unwrap();
     for tol in [1e-4, 1e-6, 1e-8] {
         let (e4, e3) = (
             local_dense_error(&dp, tol).0,

@@ -69,8 +69,8 @@ fn counts(p: u32) -> Vec<usize> {
 /// `cᵢ = Σⱼ aᵢⱼ` of `tableaus.rs` this covers every order condition: a non-autonomous problem
 /// is the autonomous one with `t' = 1` appended.
 fn check(tab: &Tableau, label: &str) -> f64 {
-    let p = f64::from(tab.order);
-    let o = observed_order(|n| kepler_error(tab, n), &counts(tab.order));
+    let p = f64::from(tab.order());
+    let o = observed_order(|n| kepler_error(tab, n), &counts(tab.order()));
     println!("{label}: nominal {p}, observed {o:.3} (Kepler)");
     assert!((o - p).abs() <= 0.3, "{label}: order {o} vs {p} (Kepler)");
     o
@@ -82,7 +82,7 @@ fn every_method_converges_at_its_nominal_order() {
         let tab = m.tableau();
         check(&tab, m.name());
         // And directly on a non-autonomous problem.
-        let ns = match tab.order {
+        let ns = match tab.order() {
             1 => vec![400, 800, 1600, 3200],
             2 => vec![100, 200, 400, 800],
             3 | 4 => vec![40, 80, 160, 320],
@@ -92,7 +92,7 @@ fn every_method_converges_at_its_nominal_order() {
         let o = observed_order(|n| nonautonomous_error(&tab, n), &ns);
         println!("{m}: observed {o:.3} (non-autonomous)");
         assert!(
-            (o - f64::from(tab.order)).abs() <= 0.3,
+            (o - f64::from(tab.order())).abs() <= 0.3,
             "{m}: order {o} (non-autonomous)"
         );
     }
@@ -102,7 +102,7 @@ fn every_method_converges_at_its_nominal_order() {
 fn embedded_solutions_converge_at_their_order() {
     for m in Method::ALL.into_iter().filter(|m| m.is_adaptive()) {
         let emb = m.tableau().embedded_solution().unwrap();
-        assert_eq!(Some(emb.order), m.tableau().err_order);
+        assert_eq!(Some(emb.order()), m.tableau().err_order());
         check(&emb, &format!("{m} (embedded)"));
     }
 }

@@ -3,6 +3,7 @@
 mod adaptive;
 mod convergence;
 mod errors;
+mod grid;
 mod properties;
 mod states;
 mod tableaus;

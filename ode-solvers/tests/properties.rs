@@ -41,7 +41,7 @@ proptest! {
     #[test]
     fn halving_the_step_converges_at_the_methods_order((a, y0) in (2usize..=3).prop_flat_map(system)) {
         for m in Method::ALL {
-            let p = m.tableau().order;
+            let p = m.tableau().order();
             let n = match p { 1 | 2 => 64, 3 | 4 => 16, 5 => 8, _ => 3 };
             let (y1, y2, y4) = (fixed_end(m, &a, &y0, n), fixed_end(m, &a, &y0, 2 * n), fixed_end(m, &a, &y0, 4 * n));
             let (d1, d2) = (max_diff(&y1, &y2), max_diff(&y2, &y4));

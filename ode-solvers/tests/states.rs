@@ -322,3 +322,121 @@ fn slice_path_matches_generic_path_in_every_dimension() {
         }
     }
 }
+
+/// Checks `copy_from`, `add_scaled_assign` and `add_scaled` of one state type against the same
+/// arithmetic on plain `f64`s, bit for bit, including a term list longer than the 16 terms the
+/// slice implementations assemble on the stack at a time.
+fn check_in_place_ops<S: State>(make: impl Fn(&[f64]) -> S, read: impl Fn(&S) -> Vec<f64>) {
+    check_in_place_ops_n(4, make, read);
+}
+
+fn check_in_place_ops_n<S: State>(
+    n: usize,
+    make: impl Fn(&[f64]) -> S,
+    read: impl Fn(&S) -> Vec<f64>,
+) {
+    let vecs: Vec<Vec<f64>> = (0..20)
+        .map(|j| {
+            (0..n)
+                .map(|i| 0.1 * (i as f64 + 1.0) - 0.37 * j as f64)
+                .collect()
+        })
+        .collect();
+    let states: Vec<S> = vecs.iter().map(|v| make(v)).collect();
+    let coef = |j: usize| (j as f64 - 7.5) / 3.0;
+    for len in [0usize, 1, 3, 16, 17, 19] {
+        let terms: Vec<(f64, &S)> = (0..len).map(|j| (coef(j), &states[j + 1])).collect();
+        let mut expected = vecs[0].clone();
+        for (j, v) in vecs[1..=len].iter().enumerate() {
+            for (e, x) in expected.iter_mut().zip(v) {
+                *e += coef(j) * x;
+            }
+        }
+        // copy_from overwrites, then the axpy accumulates left to right.
+        let mut out = make(&vecs[5]);
+        out.copy_from(&states[0]);
+        assert_eq!(bits(&read(&out)), bits(&vecs[0]), "copy_from");
+        out.add_scaled_assign(&terms);
+        assert_eq!(
+            bits(&read(&out)),
+            bits(&expected),
+            "add_scaled_assign, {len} terms"
+        );
+        let fresh = states[0].add_scaled(&terms);
+        assert_eq!(
+            bits(&read(&fresh)),
+            bits(&expected),
+            "add_scaled, {len} terms"
+        );
+        // The fused form the stepper uses: `out ← base + Σ cᵢ·xᵢ`.
+        let mut fused = make(&vecs[7]);
+        fused.set_combination(&states[0], terms.iter().copied());
+        assert_eq!(
+            bits(&read(&fused)),
+            bits(&expected),
+            "set_combination, {len} terms"
+        );
+        // The source of copy_from is untouched.
+        assert_eq!(bits(&read(&states[0])), bits(&vecs[0]));
+    }
+    // `y + (−1)·y` is an exact zero (the error estimate relies on it).
+    let mut z = states[3].clone();
+    z.add_scaled_assign(&[(-1.0, &states[3])]);
+    assert!(read(&z).iter().all(|v| v.to_bits() == 0));
+}
+
+#[test]
+fn in_place_ops_on_every_state_type() {
+    check_in_place_ops(|v| v.to_vec(), |s: &Vec<f64>| s.clone());
+    check_in_place_ops(
+        |v| -> [f64; 4] { v.try_into().unwrap() },
+        |s: &[f64; 4]| s.to_vec(),
+    );
+    check_in_place_ops(SVector::<f64, 4>::from_column_slice, |s| {
+        s.as_slice().to_vec()
+    });
+    check_in_place_ops(DVector::from_column_slice, |s| s.as_slice().to_vec());
+    check_in_place_ops(
+        |v| nalgebra::DMatrix::from_column_slice(2, 2, v),
+        |s| s.as_slice().to_vec(),
+    );
+    check_in_place_ops(
+        |v| Mat::<f64>::from_fn(2, 2, |i, j| v[j * 2 + i]),
+        |s: &Mat<f64>| (0..2).flat_map(|j| s.col_as_slice(j).to_vec()).collect(),
+    );
+    check_in_place_ops(|v| ndarray::Array1::from_vec(v.to_vec()), |s| s.to_vec());
+    check_in_place_ops(
+        |v| ndarray::Array2::from_shape_vec((2, 2), v.to_vec()).unwrap(),
+        |s| s.iter().copied().collect(),
+    );
+    check_in_place_ops(
+        |v| VectorSpace(SVector::<f64, 4>::from_column_slice(v)),
+        |s| s.0.as_slice().to_vec(),
+    );
+    check_in_place_ops(|v| VectorSpace(Plain(v.to_vec())), |s| s.0.0.clone());
+    check_in_place_ops_n(1, |v| v[0], |s: &f64| vec![*s]);
+}
+
+#[test]
+fn in_place_ops_on_slices_of_every_length() {
+    // The unrolled lengths (1–8) and the general loop (> 8) of the `Vec<f64>` combination.
+    for n in 0..12 {
+        let x: Vec<f64> = (0..n).map(|i| i as f64 * 0.3 - 1.0).collect();
+        let y: Vec<f64> = (0..n).map(|i| 2.0 - i as f64 * 0.7).collect();
+        let mut out = vec![0.5; n];
+        ode_solvers::state::axpy_slice(&mut out, &[(0.25, &x), (-3.0, &y)]);
+        let expected: Vec<f64> = (0..n).map(|i| 0.5 + 0.25 * x[i] + -3.0 * y[i]).collect();
+        assert_eq!(bits(&out), bits(&expected), "length {n}");
+        // copy_from into a vector of another length takes over the length.
+        let mut v = vec![1.0; n + 2];
+        v.copy_from(&x);
+        assert_eq!(bits(&v), bits(&x), "length {n}");
+    }
+}
+
+#[test]
+#[should_panic(expected = "state length mismatch")]
+fn in_place_ops_reject_mismatched_lengths() {
+    let mut a = vec![1.0, 2.0, 3.0];
+    a.add_scaled_assign(&[(1.0, &vec![1.0, 2.0])]);
+}
