@@ -39,7 +39,9 @@ def test_velocity_and_lyapunov_equal_the_cli_on_the_same_model_file(cli, sshape_
         assert abs(vx - field_cli(cli, path, x)["lyapunov"]) <= 1e-12
     # One point in, one vector out.
     assert sshape_model.velocity(xs[0]).shape == (2,)
-    assert np.array_equal(sshape_model.velocity(xs[0]), sshape_model.velocity(xs)[0])
+    # One point runs through the few-row kernel, a batch through the GEMM: equal to rounding,
+    # the tolerance the Rust tests hold batched and single queries to.
+    assert np.max(np.abs(sshape_model.velocity(xs[0]) - sshape_model.velocity(xs)[0])) <= 1e-12
 
 
 def test_fit_save_load_round_trips_bit_for_bit(sshape_model, tmp_path):
