@@ -157,7 +157,7 @@ impl Flow {
             state: Vec::new(),
             scratch: Vec::new(),
             matrix: Vec::new(),
-            lu: Lu::new(&vec![0.0; self.dim() * self.dim()], self.dim()),
+            lu: Lu::with_dim(self.dim()),
             pin_cache: PinCache::default(),
         }
     }

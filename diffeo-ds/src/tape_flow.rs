@@ -17,6 +17,7 @@ use neural_field::{Matrix, NetParams, Network, Tape, Var};
 use ode_solvers::{State, Tableau, rk_step};
 
 use crate::integration::Direction;
+use crate::{DsError, Flow, Integration};
 
 /// A batch state on a shared tape: `parts = [z, w₁, …, w_k]`, each B × d.
 #[derive(Clone)]
@@ -92,6 +93,32 @@ pub(crate) struct Segment<'a> {
     pub(crate) tableau: &'a Tableau,
     pub(crate) steps: usize,
     pub(crate) dir: Direction,
+}
+
+/// The tableau and step count of `flow`'s fixed-step scheme, the only one the tape runs through.
+///
+/// # Errors
+/// [`DsError::InvalidConfig`] for adaptive integration.
+pub(crate) fn fixed_scheme(flow: &Flow) -> Result<(Tableau, usize), DsError> {
+    let Integration::Fixed { method, steps } = flow.integration() else {
+        return Err(DsError::InvalidConfig(
+            "training needs fixed-step integration".into(),
+        ));
+    };
+    Ok((method.tableau(), steps))
+}
+
+impl<'a> Segment<'a> {
+    /// The solve of `flow` in direction `dir` with the scheme of [`fixed_scheme`].
+    pub(crate) fn of(flow: &'a Flow, tableau: &'a Tableau, steps: usize, dir: Direction) -> Self {
+        Self {
+            net: flow.field(),
+            pin: flow.pin(),
+            tableau,
+            steps,
+            dir,
+        }
+    }
 }
 
 /// One recorded step: its tape, input leaves, output state and parameter handles.

@@ -18,11 +18,11 @@
 use neural_field::Matrix;
 use serde::{Deserialize, Serialize};
 
+use crate::DsError;
 use crate::ds::DiffeoDs;
 use crate::integration::Direction;
-use crate::tape_flow::Segment;
+use crate::tape_flow::{Segment, fixed_scheme};
 use crate::train::TrainingData;
-use crate::{DsError, Integration};
 
 /// The trajectory term of [`crate::TrainConfig`]: `weight` × L_traj is added to the velocity
 /// loss, with `points_per_demo` times drawn per demonstration and step (stratified, like the
@@ -121,20 +121,8 @@ pub fn trajectory_loss_and_gradient(
             "the trajectory loss needs at least one sampled time".into(),
         ));
     }
-    let Integration::Fixed { method, steps } = ds.flow().integration() else {
-        return Err(DsError::InvalidConfig(
-            "training needs fixed-step integration".into(),
-        ));
-    };
-    let tableau = method.tableau();
-    let net = ds.flow().field();
-    let segment = |dir| Segment {
-        net,
-        pin: ds.flow().pin(),
-        tableau: &tableau,
-        steps,
-        dir,
-    };
+    let (tableau, steps) = fixed_scheme(ds.flow())?;
+    let segment = |dir| Segment::of(ds.flow(), &tableau, steps, dir);
     let n_demos = data.demos().len();
     let p = samples.len();
 
@@ -181,7 +169,7 @@ pub fn trajectory_loss_and_gradient(
         });
     }
 
-    let mut grad = vec![0.0; net.num_params()];
+    let mut grad = vec![0.0; ds.flow().field().num_params()];
     // 4. Back through the forward solve, then through y = y* + e (y₀ − y*).
     let adj_latent = fwd.backprop(&fwd_points, vec![adj], &mut grad);
     let mut adj_starts = Matrix::zeros(n_demos + 1, d);

@@ -35,15 +35,21 @@ impl Lu {
     /// # Panics
     /// If `a` has fewer than d² entries.
     pub fn new(a: &[f64], d: usize) -> Self {
-        let mut lu = Self {
+        let mut lu = Self::with_dim(d);
+        lu.factor(a);
+        lu
+    }
+
+    /// Buffers for factorising d × d matrices with [`Lu::factor`], holding no factors yet
+    /// (singular until the first `factor`).
+    pub fn with_dim(d: usize) -> Self {
+        Self {
             d,
             lu: vec![0.0; d * d],
             swaps: vec![0; d],
             sign: 1.0,
-            nonsingular: true,
-        };
-        lu.factor(a);
-        lu
+            nonsingular: false,
+        }
     }
 
     /// Factorises another d × d matrix into the same buffers (no allocation).
@@ -218,7 +224,7 @@ pub fn cofactor_matrix(a: &[f64], d: usize, out: &mut [f64]) {
     }
     let m = d - 1;
     let mut minor = vec![0.0; m * m];
-    let mut lu = Lu::new(&minor, m);
+    let mut lu = Lu::with_dim(m);
     for i in 0..d {
         for j in 0..d {
             let mut idx = 0;

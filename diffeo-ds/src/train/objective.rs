@@ -5,12 +5,12 @@ use neural_field::Matrix;
 use ode_solvers::Tableau;
 use rayon::prelude::*;
 
+use crate::DsError;
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
 use crate::integration::Direction;
-use crate::tape_flow::Segment;
+use crate::tape_flow::{Segment, fixed_scheme};
 use crate::trajectory::trajectory_loss_and_gradient;
-use crate::{DsError, Integration};
 
 use super::{TrainConfig, TrainingData};
 
@@ -89,12 +89,7 @@ pub fn loss_and_gradient_sharded(
     if m == 0 {
         return Err(DsError::InvalidConfig("empty batch".into()));
     }
-    let Integration::Fixed { method, steps } = ds.flow().integration() else {
-        return Err(DsError::InvalidConfig(
-            "training needs fixed-step integration".into(),
-        ));
-    };
-    let tableau = method.tableau();
+    let (tableau, steps) = fixed_scheme(ds.flow())?;
     let shards = shards.clamp(1, m);
     let bounds: Vec<(usize, usize)> = (0..shards)
         .map(|i| (i * m / shards, (i + 1) * m / shards))
@@ -159,13 +154,7 @@ fn shard_loss_and_gradient(
     // 1. Backward solve of the shard with x* as an extra last row: [Y; y*] = φ_1⁻¹([X; x*]).
     let mut stacked = positions.to_vec();
     stacked.extend_from_slice(ds.target());
-    let back = Segment {
-        net,
-        pin: ds.flow().pin(),
-        tableau,
-        steps,
-        dir: Direction::Backward,
-    };
+    let back = Segment::of(ds.flow(), tableau, steps, Direction::Backward);
     let back_points = back.run(vec![Matrix::from_vec(m + 1, d, stacked)], tape_budget);
     let latent = &back_points.last()[0];
     let y_star = latent.row(m).to_vec();
@@ -178,13 +167,7 @@ fn shard_loss_and_gradient(
     }
 
     // 3. Forward solve of [z, w]: w₁ = J_1(y) f0(y) = f(x).
-    let fwd = Segment {
-        net,
-        pin: ds.flow().pin(),
-        tableau,
-        steps,
-        dir: Direction::Forward,
-    };
+    let fwd = Segment::of(ds.flow(), tableau, steps, Direction::Forward);
     let fwd_points = fwd.run(vec![ys, w0], tape_budget);
     let f = &fwd_points.last()[1];
 

@@ -204,7 +204,6 @@ impl Network {
     /// blocks the calling thread on a wake-up.
     pub fn splits_layers(&self) -> bool {
         weight_indices(&self.layers)
-            .into_iter()
             .any(|i| few_rows::splits(self.tensors[i].rows, self.tensors[i].cols))
     }
 

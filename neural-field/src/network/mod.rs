@@ -90,7 +90,6 @@ impl Network {
             .unwrap_or(1);
         let sn_vectors = if spec.spectral_norm.is_some() {
             weight_indices(&layers)
-                .into_iter()
                 .map(|i| {
                     let t = tensors[i];
                     let u: Vec<f64> = (0..t.rows).map(|_| rng.random_range(-1.0..1.0)).collect();
@@ -130,7 +129,7 @@ impl Network {
         net.try_set_params(params)?;
         match sn_vectors {
             Some(vecs) if spec.spectral_norm.is_some() => {
-                let widx = weight_indices(&net.layers);
+                let widx: Vec<usize> = weight_indices(&net.layers).collect();
                 let ok = vecs.len() == widx.len()
                     && vecs.iter().zip(&widx).all(|((u, v), &i)| {
                         u.len() == net.tensors[i].rows && v.len() == net.tensors[i].cols

@@ -23,7 +23,7 @@ impl Network {
             .collect();
         let mut effective = leaves.clone();
         if let Some(sn) = self.spec.spectral_norm {
-            for (k, i) in weight_indices(&self.layers).into_iter().enumerate() {
+            for (k, i) in weight_indices(&self.layers).enumerate() {
                 let t = self.tensors[i];
                 let (u, v) = &self.sn_vectors[k];
                 let w = &self.params[t.offset..t.offset + t.len()];

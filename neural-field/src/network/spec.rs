@@ -212,12 +212,9 @@ pub(super) fn layout(spec: &NetworkSpec) -> Result<(Vec<Tensor>, Vec<Layer>), Ne
     Ok((tensors, layers))
 }
 
-/// Indices of the weight matrices (the tensors spectral normalisation acts on).
-pub(super) fn weight_indices(layers: &[Layer]) -> Vec<usize> {
-    layers
-        .iter()
-        .map(|l| match *l {
-            Layer::Dense { w, .. } | Layer::Residual { w, .. } | Layer::ResidualLn { w, .. } => w,
-        })
-        .collect()
+/// Indices of the weight matrices (the tensors spectral normalisation acts on), layer by layer.
+pub(super) fn weight_indices(layers: &[Layer]) -> impl Iterator<Item = usize> + '_ {
+    layers.iter().map(|l| match *l {
+        Layer::Dense { w, .. } | Layer::Residual { w, .. } | Layer::ResidualLn { w, .. } => w,
+    })
 }

@@ -15,7 +15,7 @@ impl Network {
         let Some(sn) = self.spec.spectral_norm else {
             return;
         };
-        for (k, i) in weight_indices(&self.layers).into_iter().enumerate() {
+        for (k, i) in weight_indices(&self.layers).enumerate() {
             let t = self.tensors[i];
             let w = &self.params[t.offset..t.offset + t.len()];
             let (u, v) = &mut self.sn_vectors[k];
@@ -56,7 +56,7 @@ impl Network {
         let Some(sn) = self.spec.spectral_norm else {
             return;
         };
-        for (k, i) in weight_indices(&self.layers).into_iter().enumerate() {
+        for (k, i) in weight_indices(&self.layers).enumerate() {
             let t = self.tensors[i];
             let w = &self.params[t.offset..t.offset + t.len()];
             let (u, v) = &self.sn_vectors[k];

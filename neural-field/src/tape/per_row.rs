@@ -100,7 +100,7 @@ impl Tape {
     pub fn rows_det(&mut self, a: Var) -> Var {
         let d = self.small_dim(a, "rows_det");
         let am = &self.values[a.0];
-        let mut lu = Lu::new(&vec![0.0; d * d], d);
+        let mut lu = Lu::with_dim(d);
         let data = (0..am.rows())
             .map(|r| {
                 lu.factor(am.row(r));
@@ -123,7 +123,7 @@ impl Tape {
         let d = self.small_dim(a, "rows_logdet");
         let am = &self.values[a.0];
         let mut data = Vec::with_capacity(am.rows());
-        let mut lu = Lu::new(&vec![0.0; d * d], d);
+        let mut lu = Lu::with_dim(d);
         for r in 0..am.rows() {
             lu.factor(am.row(r));
             let l = lu.log_abs_det();
@@ -174,7 +174,7 @@ impl Tape {
                 let am = &val[a.0];
                 let d = out.cols();
                 let mut lam = Matrix::zeros(am.rows(), d);
-                let mut lu = Lu::new(&vec![0.0; d * d], d);
+                let mut lu = Lu::with_dim(d);
                 for r in 0..am.rows() {
                     lu.factor(am.row(r));
                     lam.row_mut(r).copy_from_slice(g.row(r));
@@ -238,7 +238,7 @@ impl Tape {
                     let am = &val[a.0];
                     let d = square_dim(am.cols()).unwrap_or(0);
                     let mut m = vec![0.0; d * d];
-                    let mut lu = Lu::new(&m, d);
+                    let mut lu = Lu::with_dim(d);
                     for r in 0..am.rows() {
                         lu.factor(am.row(r));
                         let gr = g.as_slice()[r];
@@ -275,7 +275,7 @@ fn per_row_lu(
     op: &'static str,
     apply: impl Fn(&Lu, &mut [f64]),
 ) -> Result<(), TapeError> {
-    let mut lu = Lu::new(&vec![0.0; d * d], d);
+    let mut lu = Lu::with_dim(d);
     for r in 0..a.rows() {
         lu.factor(a.row(r));
         if !lu.is_nonsingular() {
