@@ -31,7 +31,11 @@ use crate::settings::TrainSettings;
 pub enum MethodKind {
     /// The ODE-driven diffeomorphic DS of this project.
     Ode,
-    /// Euclideanizing flows (Rana, Li & Fox 2020), crate `baselines`.
+    /// Euclideanizing flows (Rana, Li & Fox 2020), crate `baselines`, with the release's
+    /// data density and schedule ([`CompareSettings::sdsef_release`]): the headline baseline.
+    SdsEfRelease,
+    /// Euclideanizing flows with the schedule and data density of the `--sdsef-*` flags
+    /// ([`CompareSettings::sdsef`]; shortened by default, equal-time with `--sdsef-budget`).
     SdsEf,
     /// One discrete DMP per demonstration (Ijspeert et al. 2013), crate `baselines`.
     Dmp,
@@ -39,12 +43,18 @@ pub enum MethodKind {
 
 impl MethodKind {
     /// All methods, in table order.
-    pub const ALL: [MethodKind; 3] = [MethodKind::Ode, MethodKind::SdsEf, MethodKind::Dmp];
+    pub const ALL: [MethodKind; 4] = [
+        MethodKind::Ode,
+        MethodKind::SdsEfRelease,
+        MethodKind::SdsEf,
+        MethodKind::Dmp,
+    ];
 
     /// Command-line name.
     pub fn name(self) -> &'static str {
         match self {
             MethodKind::Ode => "ode",
+            MethodKind::SdsEfRelease => "sdsef-release",
             MethodKind::SdsEf => "sdsef",
             MethodKind::Dmp => "dmp",
         }
@@ -54,6 +64,7 @@ impl MethodKind {
     pub fn label(self) -> &'static str {
         match self {
             MethodKind::Ode => "ODE (ours)",
+            MethodKind::SdsEfRelease => "SDS-EF (release)",
             MethodKind::SdsEf => "SDS-EF",
             MethodKind::Dmp => "DMP",
         }
@@ -70,6 +81,7 @@ impl ValueEnum for MethodKind {
     fn to_possible_value(&self) -> Option<PossibleValue> {
         let aliases: &[&'static str] = match self {
             MethodKind::Ode => &["diffeo"],
+            MethodKind::SdsEfRelease => &["sds-ef-release"],
             MethodKind::SdsEf => &["sds-ef"],
             MethodKind::Dmp => &[],
         };
@@ -304,8 +316,30 @@ pub struct CompareSettings {
     pub sdsef_points_per_demo: usize,
     /// SDS-EF (its `seed` is replaced by the trial's seed).
     pub sdsef: SdsEfConfig,
+    /// SDS-EF at the release's strength: its data density and schedule.
+    pub sdsef_release: SdsEfRelease,
     /// DMP.
     pub dmp: DmpConfig,
+}
+
+/// SDS-EF as its release trains on LASA: ≈ 250 pairs per demonstration (its ×4
+/// downsampling) and up to 5 000 Adam steps at lr 1e-4 with patience 250
+/// ([`SdsEfConfig::default`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SdsEfRelease {
+    /// Evenly spaced training pairs per demonstration.
+    pub points_per_demo: usize,
+    /// Model and schedule (its `seed` is replaced by the trial's seed).
+    pub config: SdsEfConfig,
+}
+
+impl Default for SdsEfRelease {
+    fn default() -> Self {
+        Self {
+            points_per_demo: 250,
+            config: SdsEfConfig::default(),
+        }
+    }
 }
 
 /// The DMP forcing-term scaling of re-targeted rollouts by its command-line name (the
@@ -355,6 +389,10 @@ pub struct Trial {
 pub fn trial_key(method: MethodKind, settings: &CompareSettings, pre: Preprocessing) -> String {
     let own = match method {
         MethodKind::Ode => settings.ode.to_toml(),
+        MethodKind::SdsEfRelease => format!(
+            "{:?}; points_per_demo = {}",
+            settings.sdsef_release.config, settings.sdsef_release.points_per_demo
+        ),
         MethodKind::SdsEf => format!(
             "{:?}; points_per_demo = {}",
             settings.sdsef, settings.sdsef_points_per_demo
@@ -392,6 +430,12 @@ pub struct MethodRun {
     /// ODE method only: collapsed attempts restarted from a new seed before the kept one.
     #[serde(default)]
     pub restarts: usize,
+    /// ODE method only: (Adam step, monitored criterion) at every evaluation of the kept
+    /// attempt. With the default rollout monitor under the reproduction protocol, the
+    /// criterion is the protocol's own mean MSE, so the history tells what a shorter run of
+    /// the same settings would have scored.
+    #[serde(default)]
+    pub monitor_history: Vec<(usize, f64)>,
     /// The rollouts, one per scored demonstration (not serialised: see the rollout CSVs).
     #[serde(skip)]
     pub repros: Vec<Vec<[f64; 2]>>,
@@ -416,13 +460,9 @@ pub fn run_method(
         Protocol::Reproduction => (0..eval.demos.len()).collect(),
         Protocol::Generalisation => (GENERALISATION_TRAIN..bench.data.demos.len()).collect(),
     };
-    let sdsef_pairs = || -> Result<(Vec<f64>, Vec<f64>)> {
-        Ok(train
-            .subsample_to(settings.sdsef_points_per_demo)?
-            .training_pairs_flat())
-    };
     let mut nonfinite_at = None;
     let mut restarts = 0;
+    let mut monitor_history = Vec::new();
     let started = Instant::now();
     let fitted = || started.elapsed().as_secs_f64();
     let (repros, final_loss, fit_seconds) = match method {
@@ -448,6 +488,7 @@ pub fn run_method(
             }
             let fit_seconds = fitted();
             restarts = report.restarts;
+            monitor_history = report.history.clone();
             let repros = eval
                 .demos
                 .iter()
@@ -455,13 +496,17 @@ pub fn run_method(
                 .collect::<Result<Vec<_>>>()?;
             (repros, Some(report.final_train_loss), fit_seconds)
         }
-        MethodKind::SdsEf => {
-            let (xs, vs) = sdsef_pairs()?;
-            let demos = [Demonstration::new(&xs, &vs, train.dt)];
-            let config = SdsEfConfig {
-                seed,
-                ..settings.sdsef
+        MethodKind::SdsEf | MethodKind::SdsEfRelease => {
+            let (own, points_per_demo) = match method {
+                MethodKind::SdsEf => (settings.sdsef, settings.sdsef_points_per_demo),
+                _ => (
+                    settings.sdsef_release.config,
+                    settings.sdsef_release.points_per_demo,
+                ),
             };
+            let (xs, vs) = train.subsample_to(points_per_demo)?.training_pairs_flat();
+            let demos = [Demonstration::new(&xs, &vs, train.dt)];
+            let config = SdsEfConfig { seed, ..own };
             let (model, report) =
                 baselines::fit_sdsef(&demos, 2, &bench.goal, &config).context("training SDS-EF")?;
             let fit_seconds = fitted();
@@ -518,6 +563,7 @@ pub fn run_method(
         final_loss,
         nonfinite_at,
         restarts,
+        monitor_history,
         repros,
     })
 }

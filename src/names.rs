@@ -9,7 +9,7 @@
 //! use odemorph::names;
 //! assert_eq!(names::parse::<MethodKind>(" SDSEF"), Ok(MethodKind::SdsEf));
 //! let err = names::parse::<MethodKind>("gmr").unwrap_err();
-//! assert_eq!(err.to_string(), "unknown method `gmr`; valid: ode, sdsef, dmp");
+//! assert_eq!(err.to_string(), "unknown method `gmr`; valid: ode, sdsef-release, sdsef, dmp");
 //! ```
 
 use std::ffi::OsStr;

@@ -369,6 +369,9 @@ pub struct TrainingSummary {
     pub stopped_early: bool,
     /// Wall-clock seconds.
     pub seconds: f64,
+    /// (Adam step, monitored criterion) at every evaluation.
+    #[serde(default)]
+    pub history: Vec<(usize, f64)>,
 }
 
 impl From<&TrainReport> for TrainingSummary {
@@ -379,6 +382,7 @@ impl From<&TrainReport> for TrainingSummary {
             iterations_run: r.iterations_run,
             stopped_early: r.stopped_early,
             seconds: r.seconds,
+            history: r.history.clone(),
         }
     }
 }

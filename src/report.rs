@@ -19,12 +19,12 @@ pub type Metric = fn(&DemoMetrics) -> f64;
 pub const METRICS: [(&str, Metric); 3] =
     [("MSE", |m| m.mse), ("SEA", |m| m.sea), ("DTW", |m| m.dtw)];
 
-/// `m ± s` of `values`, or just `m` when there is a single value, or `failed` when there is
-/// none.
+/// `m ± s` of `values`, or just `m` when there is a single value, or `—` when there is none
+/// (the job failed or, in a report-only run, was not run; the closing notes list which).
 pub fn cell(values: &[f64]) -> String {
     let (m, s) = mean_std(values);
     if values.is_empty() {
-        "failed".into()
+        "—".into()
     } else if values.len() > 1 {
         format!("{m:.2e} ± {s:.1e}")
     } else {
@@ -65,14 +65,33 @@ fn of(trials: &[Trial], protocol: Protocol, method: MethodKind) -> Vec<&Trial> {
         .collect()
 }
 
+/// The std over seeds of the mean of `f` over all `shapes` shapes, counting only the seeds
+/// with a trial on every shape; `None` with fewer than two such seeds.
+fn seed_spread(trials: &[&Trial], shapes: usize, f: Metric) -> Option<f64> {
+    let mut seeds: Vec<u64> = trials.iter().map(|t| t.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    let means: Vec<f64> = seeds
+        .iter()
+        .map(|&seed| {
+            trials
+                .iter()
+                .filter(|t| t.seed == seed)
+                .map(|t| f(&t.run.mean))
+                .collect::<Vec<f64>>()
+        })
+        .filter(|v| v.len() == shapes)
+        .map(|v| mean_std(&v).0)
+        .collect();
+    (means.len() > 1).then(|| mean_std(&means).1)
+}
+
 /// The Markdown section of one protocol: `f` per shape and overall for every method, the ODE
-/// method's relative change against each baseline, and the fit times. `trials_per_shape` is
-/// the number of seeds asked for.
+/// method's relative change against each baseline, and the fit times.
 pub fn protocol_table(
     protocol: Protocol,
     shapes: &[Shape],
     methods: &[MethodKind],
-    trials_per_shape: usize,
     trials: &[Trial],
 ) -> String {
     let of = |m: MethodKind| of(trials, protocol, m);
@@ -105,23 +124,38 @@ pub fn protocol_table(
         }
         md.push('\n');
     }
-    // Overall: mean ± std over every (shape, seed) trial's mean.
-    let overall =
-        |m: MethodKind, f: Metric| -> Vec<f64> { of(m).iter().map(|t| f(&t.run.mean)).collect() };
+    // Overall: each shape's mean over its seeds, then the mean ± std of those over the shapes;
+    // with several seeds, also the std over seeds of the all-shape mean.
+    let per_shape = |m: MethodKind, among: &[Shape], f: Metric| -> Vec<f64> {
+        among
+            .iter()
+            .map(|&s| shape_mean(m, s, f))
+            .filter(|v| !v.is_empty())
+            .map(|v| mean_std(&v).0)
+            .collect()
+    };
     let _ = write!(md, "| **all {} shapes** |", shapes.len());
     for (_, f) in METRICS {
         for &m in methods {
-            let (mean, std) = mean_std(&overall(m, f));
-            let _ = write!(md, " **{mean:.2e}** ± {std:.1e} |");
+            let (mean, std) = mean_std(&per_shape(m, shapes, f));
+            let _ = write!(md, " **{mean:.2e}** ± {std:.1e}");
+            if let Some(spread) = seed_spread(&of(m), shapes.len(), f) {
+                let _ = write!(md, " (seeds ± {spread:.1e})");
+            }
+            md.push_str(" |");
         }
     }
-    md.push_str("\n\n");
+    md.push_str(
+        "\n\nThe last row: the mean over the shapes of each shape's mean over its seeds, ± the \
+         std over the shapes; with several seeds, in brackets, the std over the seeds of the \
+         all-shape mean (seeds that completed every shape).\n\n",
+    );
     if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
         md.push_str(
             "Relative change of the ODE method's overall mean against each baseline, \
-             (ODE − baseline) / baseline over the (shape, seed) runs both completed (negative: \
-             ODE lower, i.e. better), and on how many of those shapes the ODE method's mean is \
-             the lower one:\n\n| ODE vs |",
+             (ODE − baseline) / baseline, over the shapes both completed, each shape's mean \
+             taken over its seeds (negative: ODE lower, i.e. better), and on how many of those \
+             shapes the ODE method's mean is the lower one:\n\n| ODE vs |",
         );
         for (name, _) in METRICS {
             let _ = write!(md, " {name} |");
@@ -131,32 +165,19 @@ pub fn protocol_table(
         md.push('\n');
         for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
             let _ = write!(md, "| {} |", b.label());
-            // Only (shape, seed) pairs that both methods completed are compared.
-            let (ours, theirs) = (of(MethodKind::Ode), of(b));
-            let paired = |a: &[&Trial], other: &[&Trial], f: Metric| -> Vec<f64> {
-                a.iter()
-                    .filter(|t| other.iter().any(|u| u.shape == t.shape && u.seed == t.seed))
-                    .map(|t| f(&t.run.mean))
-                    .collect()
-            };
             let both: Vec<Shape> = shapes
                 .iter()
                 .copied()
                 .filter(|s| {
-                    ours.iter().any(|t| t.shape == s.name())
-                        && theirs.iter().any(|t| t.shape == s.name())
+                    !shape_mean(MethodKind::Ode, *s, METRICS[0].1).is_empty()
+                        && !shape_mean(b, *s, METRICS[0].1).is_empty()
                 })
                 .collect();
             for (_, f) in METRICS {
-                let (o, _) = mean_std(&paired(&ours, &theirs, f));
-                let (t, _) = mean_std(&paired(&theirs, &ours, f));
-                let wins = both
-                    .iter()
-                    .filter(|&&s| {
-                        mean_std(&shape_mean(MethodKind::Ode, s, f)).0
-                            < mean_std(&shape_mean(b, s, f)).0
-                    })
-                    .count();
+                let ours = per_shape(MethodKind::Ode, &both, f);
+                let theirs = per_shape(b, &both, f);
+                let wins = ours.iter().zip(&theirs).filter(|(o, t)| o < t).count();
+                let (o, t) = (mean_std(&ours).0, mean_std(&theirs).0);
                 let _ = write!(
                     md,
                     " {:+.1} % (lower on {wins}/{}) |",
@@ -175,18 +196,25 @@ pub fn protocol_table(
         let total: f64 = secs.iter().sum();
         let _ = write!(
             md,
-            " {} {mean:.3} ± {std:.3} s (total {total:.0} s);",
-            m.label()
+            " {} {mean:.3} ± {std:.3} s over {} trials (total {total:.0} s);",
+            m.label(),
+            secs.len()
         );
     }
     md.pop();
-    let _ = writeln!(md, ". {trials_per_shape} trial(s).");
+    md.push_str(".\n");
     md
 }
 
 /// The closing notes of `table.md`: trainings stopped on a non-finite loss, the failed jobs
-/// (`failures`, already formatted) and the wall-clock time `wall` in seconds.
-pub fn closing_notes(trials: &[Trial], failures: &[String], wall: f64) -> String {
+/// (`failures`, already formatted), the jobs of a report-only run that have no saved trial
+/// (`not_run`) and the wall-clock time `wall` in seconds.
+pub fn closing_notes(
+    trials: &[Trial],
+    failures: &[String],
+    not_run: &[String],
+    wall: f64,
+) -> String {
     let mut md = String::new();
     let stops: Vec<String> = trials
         .iter()
@@ -214,6 +242,14 @@ pub fn closing_notes(trials: &[Trial], failures: &[String], wall: f64) -> String
             md,
             "\nFailed jobs (left out of every table): {}.",
             failures.join("; ")
+        );
+    }
+    if !not_run.is_empty() {
+        let _ = writeln!(
+            md,
+            "\nNo saved trial (the job failed when it ran, or has not run yet), left out of every table: {} jobs: {}.",
+            not_run.len(),
+            not_run.join(", ")
         );
     }
     let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
@@ -322,6 +358,7 @@ mod tests {
                 final_loss: None,
                 nonfinite_at: None,
                 restarts: 0,
+                monitor_history: Vec::new(),
                 repros: Vec::new(),
             },
         }
@@ -329,7 +366,7 @@ mod tests {
 
     #[test]
     fn cells_show_mean_and_population_std() {
-        assert_eq!(cell(&[]), "failed");
+        assert_eq!(cell(&[]), "—");
         assert_eq!(cell(&[0.25]), "2.50e-1");
         // Mean 2, population std 1 (the sample std would be √2).
         assert_eq!(cell(&[1.0, 3.0]), "2.00e0 ± 1.0e0");
@@ -348,14 +385,15 @@ mod tests {
             trial(MethodKind::Dmp, 1, &[4.0]),
         ];
         let methods = [MethodKind::Ode, MethodKind::Dmp];
-        let md = protocol_table(Protocol::Reproduction, &[Shape::Line], &methods, 2, &trials);
+        let md = protocol_table(Protocol::Reproduction, &[Shape::Line], &methods, &trials);
         assert!(md.starts_with("\n## Reproduction protocol\n"), "{md}");
         assert!(
             md.contains("| Line | 2.00e0 ± 1.0e0 | 4.00e0 ± 0.0e0 | 4.00e0 ± 2.0e0 |"),
             "{md}"
         );
+        // One shape: no spread over shapes; the two seeds' all-shape means are 1 and 3.
         assert!(
-            md.contains("| **all 1 shapes** | **2.00e0** ± 1.0e0 |"),
+            md.contains("| **all 1 shapes** | **2.00e0** ± 0.0e0 (seeds ± 1.0e0) |"),
             "{md}"
         );
         assert!(
@@ -363,7 +401,7 @@ mod tests {
             "{md}"
         );
         assert!(
-            md.ends_with(" DMP 1.500 ± 0.000 s (total 3 s). 2 trial(s).\n"),
+            md.ends_with(" DMP 1.500 ± 0.000 s over 2 trials (total 3 s).\n"),
             "{md}"
         );
         let csv = per_demo_csv(&trials).to_text().unwrap();
@@ -371,5 +409,33 @@ mod tests {
         let fig = box_figure(Protocol::Reproduction, &methods, &trials);
         assert_eq!(fig.0[0].groups[0].values, [1.0, 2.0, 4.0]);
         assert_eq!(fig.0[1].groups[1].values, [8.0, 8.0]);
+    }
+
+    /// Seeds per shape may differ between methods (three ODE seeds against one of a baseline,
+    /// or a shape whose run failed): the comparison is between each shape's mean over its
+    /// seeds. ODE: Line seeds 1 and 3 (mean 2), Sine 5; DMP: Line 4, Sine 10.
+    #[test]
+    fn methods_with_different_seed_counts_are_compared_by_their_shape_means() {
+        let mut sine_ode = trial(MethodKind::Ode, 0, &[5.0]);
+        let mut sine_dmp = trial(MethodKind::Dmp, 0, &[10.0]);
+        sine_ode.shape = Shape::Sine.name().into();
+        sine_dmp.shape = Shape::Sine.name().into();
+        let trials = [
+            trial(MethodKind::Ode, 0, &[1.0]),
+            trial(MethodKind::Ode, 1, &[3.0]),
+            sine_ode,
+            trial(MethodKind::Dmp, 0, &[4.0]),
+            sine_dmp,
+        ];
+        let methods = [MethodKind::Ode, MethodKind::Dmp];
+        let shapes = [Shape::Line, Shape::Sine];
+        let md = protocol_table(Protocol::Reproduction, &shapes, &methods, &trials);
+        // Shape means 2 and 5: 3.5 ± 1.5; only seed 0 has both shapes, so no seed spread.
+        assert!(
+            md.contains("| **all 2 shapes** | **3.50e0** ± 1.5e0 | **7.00e0** ± 3.0e0 |"),
+            "{md}"
+        );
+        // (3.5 − 7) / 7, lower on both shapes.
+        assert!(md.contains("| DMP | -50.0 % (lower on 2/2) |"), "{md}");
     }
 }

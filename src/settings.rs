@@ -120,7 +120,8 @@ pub struct TrainSettings {
     pub monitor: String,
     /// Wall-clock budget of the training in seconds (0 = none: `iterations` decides).
     pub budget_seconds: f64,
-    /// Threads of the gradient (results are bit-for-bit reproducible for a given value).
+    /// Threads of the run: `train` gives rayon this many workers; the gradient is split into
+    /// this many shards (results are bit-for-bit reproducible for a given value).
     pub threads: usize,
     /// Gradient-norm clip (0 = none).
     pub grad_clip: f64,
@@ -159,11 +160,11 @@ impl Default for TrainSettings {
             activation: "tanh".into(),
             method: "rk4".into(),
             steps: 10,
-            iterations: 1400,
+            iterations: 1200,
             learning_rate: 1e-3,
             final_lr_fraction: 0.05,
             sampling: "stratified".into(),
-            points_per_demo: 30,
+            points_per_demo: 20,
             batch_size: 0,
             schedule: "constant".into(),
             monitor: "rollout".into(),
@@ -175,7 +176,7 @@ impl Default for TrainSettings {
             zero_init: false,
             pinned: true,
             trajectory_weight: 1.0,
-            trajectory_points_per_demo: 30,
+            trajectory_points_per_demo: 20,
             restarts: 0,
             collapse_fraction: 0.1,
             seed: 0,

@@ -166,3 +166,25 @@ def test_fit_without_dt_uses_the_loss_monitor_and_any_dimension():
     assert m.velocity(np.zeros((5, 3)) + 0.1).shape == (5, 3)
     with pytest.raises(ValueError, match="sampling interval"):
         odemorph.DiffeoDS.fit([demo], [vel], iterations=2, monitor="rollout", progress=False)
+
+
+def test_batch_queries_release_the_gil(sshape_model):
+    # A batch long enough to take a good fraction of a second. While a worker thread is inside
+    # `velocity`, the main thread can run Python only if the call released the GIL; if it held
+    # it, the main thread would wait until the call returned and find the worker finished.
+    xs = np.random.default_rng(1).uniform(-0.5, 0.5, size=(40_000, 2))
+    entered = threading.Event()
+
+    def query():
+        entered.set()
+        sshape_model.velocity(xs)
+
+    worker = threading.Thread(target=query)
+    worker.start()
+    entered.wait()
+    count = 0
+    while count < 100_000:
+        count += 1
+    still_running = worker.is_alive()
+    worker.join()
+    assert still_running, "the main thread could not run while velocity() computed"

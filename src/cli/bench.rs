@@ -11,7 +11,8 @@ use baselines::{DmpConfig, SdsEfConfig};
 use clap::Args;
 use lasa_data::Shape;
 use odemorph::compare::{
-    self, BenchShape, CompareSettings, DmpScalingName, MethodKind, Preprocessing, Protocol, Trial,
+    self, BenchShape, CompareSettings, DmpScalingName, MethodKind, Preprocessing, Protocol,
+    SdsEfRelease, Trial,
 };
 use odemorph::names::NameParser;
 use odemorph::pipeline;
@@ -32,7 +33,9 @@ pub struct BenchArgs {
     /// Seeds per shape (seed, seed + 1, …).
     #[arg(long, default_value_t = 1)]
     trials: usize,
-    /// Methods to compare, comma-separated: any of `ode`, `sdsef`, `dmp`.
+    /// Methods to compare, comma-separated: any of `ode`, `sdsef-release` (SDS-EF with the
+    /// release's data density and schedule), `sdsef` (SDS-EF with the `--sdsef-*` settings
+    /// below), `dmp`.
     #[arg(long, value_delimiter = ',', default_value = "ode",
           value_parser = NameParser::<MethodKind>::new())]
     methods: Vec<MethodKind>,
@@ -71,6 +74,11 @@ pub struct BenchArgs {
     /// (an interrupted or partly failed benchmark goes on where it stopped).
     #[arg(long)]
     resume: bool,
+    /// Train nothing: write the tables and plots from the trials saved in `OUT/trials/` with
+    /// the same settings, and list the jobs that have none as not run (a report over runs
+    /// made in several sittings or output directories; implies `--resume`).
+    #[arg(long)]
+    report_only: bool,
     #[command(flatten)]
     flags: TrainFlags,
 }
@@ -112,6 +120,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         },
         ode,
         sdsef_points_per_demo: args.sdsef_points_per_demo,
+        sdsef_release: SdsEfRelease::default(),
     };
     prepare_out_dir(&args.out)?;
     let config = format!(
@@ -148,7 +157,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let start = Instant::now();
     let trial_dir = args.out.join("trials");
     std::fs::create_dir_all(&trial_dir)?;
-    let results: Vec<Result<Trial>> = jobs
+    // Per job: the trial, or (report-only) the name of a job with no saved trial, or an error.
+    let results: Vec<Result<std::result::Result<Trial, String>>> = jobs
         .par_iter()
         .map(|&(protocol, bench, seed, method)| {
             let name = format!(
@@ -159,8 +169,10 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             );
             let key = compare::trial_key(method, &settings, preprocessing);
             let saved = trial_dir.join(format!("{name}.json"));
-            let trial = match compare::load_trial(&saved, &key).filter(|_| args.resume) {
+            let reuse = args.resume || args.report_only;
+            let trial = match compare::load_trial(&saved, &key).filter(|_| reuse) {
                 Some(trial) => trial,
+                None if args.report_only => return Ok(Err(name)),
                 None => {
                     if progress::interrupted() {
                         bail!("interrupted");
@@ -206,16 +218,18 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 "[{}/{}] {name}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
                 *d, total, trial.run.mean.mse, trial.run.mean.sea, trial.run.fit_seconds
             );
-            Ok(trial)
+            Ok(Ok(trial))
         })
         .collect();
     // A failed job does not discard the others: the tables are written from what succeeded,
     // the failures are listed, and the command fails at the end.
     let mut trials = Vec::new();
     let mut failures = Vec::new();
+    let mut not_run = Vec::new();
     for r in results {
         match r {
-            Ok(t) => trials.push(t),
+            Ok(Ok(t)) => trials.push(t),
+            Ok(Err(name)) => not_run.push(name),
             Err(e) => failures.push(format!("{e:#}")),
         }
     }
@@ -224,11 +238,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let mut md = report::introduction(preprocessing, args.trials, settings.ode.seed);
     for &protocol in &protocols {
         md.push_str(&report::protocol_table(
-            protocol,
-            &shapes,
-            &methods,
-            args.trials,
-            &trials,
+            protocol, &shapes, &methods, &trials,
         ));
         plot::write_figure(
             &args.out.join(format!("boxplot-{}", protocol.name())),
@@ -236,7 +246,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &report::box_figure(protocol, &methods, &trials),
         )?;
     }
-    md.push_str(&report::closing_notes(&trials, &failures, wall));
+    md.push_str(&report::closing_notes(&trials, &failures, &not_run, wall));
     report::per_demo_csv(&trials).write(&args.out.join("per_demo.csv"))?;
     diffeo_ds::write_atomically(&args.out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(

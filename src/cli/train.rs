@@ -46,6 +46,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     progress::install_ctrlc();
     let shape = parse_shape(&args.shape)?;
     let settings = args.flags.resolve()?;
+    // `--threads N` is every thread of the run: the gradient's shards, the batch queries of
+    // the rollout monitor and the evaluation all share rayon's global pool of N workers.
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(settings.threads)
+        .build_global()
+        .context("could not start the thread pool")?;
     let out = args
         .out
         .clone()

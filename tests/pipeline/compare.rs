@@ -8,7 +8,8 @@ use approx::assert_relative_eq;
 use baselines::{DmpConfig, MotionModel, SdsEfConfig};
 use lasa_data::Shape;
 use odemorph::compare::{
-    BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, run_method,
+    BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, SdsEfRelease, run_method,
+    trial_key,
 };
 use odemorph::settings::TrainSettings;
 
@@ -34,6 +35,16 @@ fn tiny() -> CompareSettings {
         },
         dmp: DmpConfig::default(),
         sdsef_points_per_demo: 10,
+        sdsef_release: SdsEfRelease {
+            points_per_demo: 12,
+            config: SdsEfConfig {
+                blocks: 2,
+                features: 20,
+                speed_width: 8,
+                epochs: 2,
+                ..SdsEfConfig::default()
+            },
+        },
     }
 }
 
@@ -147,7 +158,11 @@ fn lasa_bench_tables_are_the_metrics_of_the_exported_rollouts() {
 fn lasa_bench_rejects_unknown_methods_and_protocols() {
     let dir = scratch("compare-bad");
     for (flag, value, expect) in [
-        ("--methods", "ode,gmr", "valid: ode, sdsef, dmp"),
+        (
+            "--methods",
+            "ode,gmr",
+            "valid: ode, sdsef-release, sdsef, dmp",
+        ),
         ("--protocols", "repro,extrapolation", "valid: reproduction"),
         ("--preprocessing", "raw", "valid: project, official"),
         ("--dmp-scaling", "rotated", "valid: per-axis, unscaled"),
@@ -300,6 +315,35 @@ fn official_preprocessing_ends_every_demo_at_the_goal_and_the_fields_converge_th
 }
 
 #[test]
+fn the_release_variant_of_sdsef_trains_on_its_own_density_and_schedule() {
+    let bench = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
+    let mut settings = tiny();
+    let run = |s: &CompareSettings, m| {
+        run_method(&bench, m, Protocol::Reproduction, 0, s, &never)
+            .unwrap()
+            .mean
+            .mse
+    };
+    // With the same settings the two variants are the same computation…
+    settings.sdsef_release = SdsEfRelease {
+        points_per_demo: settings.sdsef_points_per_demo,
+        config: settings.sdsef,
+    };
+    let short = run(&settings, MethodKind::SdsEf);
+    assert_eq!(
+        run(&settings, MethodKind::SdsEfRelease).to_bits(),
+        short.to_bits()
+    );
+    // …and each reads its own: the release's density changes only the release variant.
+    settings.sdsef_release.points_per_demo = 14;
+    assert_ne!(run(&settings, MethodKind::SdsEfRelease), short);
+    assert_eq!(run(&settings, MethodKind::SdsEf).to_bits(), short.to_bits());
+    let key = |m| trial_key(m, &settings, Preprocessing::Project);
+    assert!(key(MethodKind::SdsEfRelease).ends_with("points_per_demo = 14"));
+    assert_ne!(key(MethodKind::SdsEfRelease), key(MethodKind::SdsEf));
+}
+
+#[test]
 fn sdsef_that_blows_up_keeps_its_best_parameters_and_says_so() {
     let bench = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
     let mut settings = tiny();
@@ -388,6 +432,32 @@ fn resume_reuses_saved_trials_of_the_same_settings_only() {
     // Without --resume everything is recomputed.
     tiny_bench(&dir, &resumable);
     assert_eq!(mse_of(&dir, "ode"), ode);
+}
+
+#[test]
+fn report_only_trains_nothing_and_lists_the_jobs_without_a_saved_trial() {
+    let dir = scratch("compare-report-only");
+    let base = ["--methods", "ode", "--protocols", "reproduction"];
+    tiny_bench(&dir, &base);
+    let saved = dir.join("trials").join("reproduction-ode-Line-seed0.json");
+    let before = std::fs::metadata(&saved).unwrap().modified().unwrap();
+    let ode = mse_of(&dir, "ode");
+    // Two seeds asked for, one saved: seed 0 is reported as it was, seed 1 is not trained.
+    tiny_bench(
+        &dir,
+        &[&base[..], &["--trials", "2", "--report-only"]].concat(),
+    );
+    assert_eq!(mse_of(&dir, "ode"), ode);
+    assert!(!dir.join("trials/reproduction-ode-Line-seed1.json").exists());
+    assert_eq!(
+        std::fs::metadata(&saved).unwrap().modified().unwrap(),
+        before
+    );
+    let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
+    assert!(
+        table.contains("No saved trial (the job failed when it ran, or has not run yet), left out of every table: 1 jobs: reproduction-ode-Line-seed1."),
+        "{table}"
+    );
 }
 
 /// An ODE training stopped by Ctrl-C (the stop flag) is an error, not a finished trial that

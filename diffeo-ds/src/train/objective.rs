@@ -213,7 +213,8 @@ fn shard_loss_and_gradient(
 
 /// One step's objective: the velocity loss on (`xs`, `vs`), plus the weighted trajectory term
 /// at `trajectory_rows` when configured (computed beside the velocity shards on rayon's
-/// threads; the sum is in a fixed order, so the result does not depend on scheduling).
+/// threads when `config.threads > 1`; the sum is in a fixed order, so the result does not
+/// depend on scheduling).
 pub(super) fn objective(
     ds: &DiffeoDs,
     data: &TrainingData,
@@ -226,9 +227,14 @@ pub(super) fn objective(
     let (Some(rows), Some(term)) = (trajectory_rows, config.trajectory) else {
         return velocity();
     };
-    let (vel, traj) = rayon::join(velocity, || {
-        trajectory_loss_and_gradient(ds, data, rows, TAPE_BUDGET_BYTES / 4)
-    });
+    let trajectory = || trajectory_loss_and_gradient(ds, data, rows, TAPE_BUDGET_BYTES / 4);
+    // One thread means one: the two terms run one after the other, so a one-thread job in a
+    // `lasa-bench` run occupies exactly one core.
+    let (vel, traj) = if config.threads == 1 {
+        (velocity(), trajectory())
+    } else {
+        rayon::join(velocity, trajectory)
+    };
     let ((value, mut grad), (t_value, t_grad)) = (vel?, traj?);
     grad.iter_mut()
         .zip(&t_grad)
