@@ -336,7 +336,10 @@ fn the_release_variant_of_sdsef_trains_on_its_own_density_and_schedule() {
     );
     // …and each reads its own: the release's density changes only the release variant.
     settings.sdsef_release.points_per_demo = 14;
-    assert_ne!(run(&settings, MethodKind::SdsEfRelease), short);
+    assert_ne!(
+        run(&settings, MethodKind::SdsEfRelease).to_bits(),
+        short.to_bits()
+    );
     assert_eq!(run(&settings, MethodKind::SdsEf).to_bits(), short.to_bits());
     let key = |m| trial_key(m, &settings, Preprocessing::Project);
     assert!(key(MethodKind::SdsEfRelease).ends_with("points_per_demo = 14"));
