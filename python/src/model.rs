@@ -57,6 +57,9 @@ impl Watch {
             };
             let answer = progress_dict(py, p).and_then(|d| callback.call1(py, (d,)));
             match answer {
+                // A Ctrl-C that lands while the callback runs is raised inside it: it ends
+                // training with the best model, as between two steps.
+                Err(e) if e.is_instance_of::<PyKeyboardInterrupt>(py) => ControlFlow::Break(()),
                 Ok(r)
                     if r.bind(py).is_instance_of::<PyBool>()
                         && !r.is_truthy(py).unwrap_or(true) =>

@@ -5,6 +5,7 @@ import os
 import signal
 import subprocess
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -141,15 +142,36 @@ def test_an_exception_in_the_callback_propagates(sshape):
         odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, dt=sshape.dt, iterations=5, progress=callback)
 
 
-def test_ctrl_c_stops_training_after_the_current_step_and_returns_the_best_model(sshape):
-    timer = threading.Timer(1.0, lambda: os.kill(os.getpid(), signal.SIGINT))
-    timer.start()
-    try:
-        m = odemorph.DiffeoDS.fit(
-            sshape.positions, sshape.velocities, dt=sshape.dt, iterations=1_000_000, layers=1, width=8, progress=False
-        )
-    finally:
-        timer.cancel()
+@pytest.mark.parametrize("with_callback", [False, True])
+def test_ctrl_c_stops_training_after_the_current_step_and_returns_the_best_model(sshape, with_callback):
+    # SIGINT once training runs (a fixed delay could land while the arguments are converted,
+    # before training starts, on a loaded machine); with a callback it may land inside it.
+    started = threading.Event()
+
+    def interrupt():
+        started.wait()
+        time.sleep(0.2)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    def progress(p):
+        started.set()
+
+    if not with_callback:
+        # Without a callback nothing reports the start: a training of a million steps is
+        # surely running after a second.
+        threading.Timer(1.0, started.set).start()
+    killer = threading.Thread(target=interrupt)
+    killer.start()
+    m = odemorph.DiffeoDS.fit(
+        sshape.positions,
+        sshape.velocities,
+        dt=sshape.dt,
+        iterations=1_000_000,
+        layers=1,
+        width=8,
+        progress=progress if with_callback else False,
+    )
+    killer.join()
     r = m.report
     assert r["termination"] == "interrupted" and 0 < r["iterations_run"] < 1_000_000
     assert r["best_loss"] <= r["history"][0][1]
