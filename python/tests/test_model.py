@@ -5,7 +5,6 @@ import os
 import signal
 import subprocess
 import threading
-import time
 
 import numpy as np
 import pytest
@@ -144,34 +143,40 @@ def test_an_exception_in_the_callback_propagates(sshape):
 
 @pytest.mark.parametrize("with_callback", [False, True])
 def test_ctrl_c_stops_training_after_the_current_step_and_returns_the_best_model(sshape, with_callback):
-    # SIGINT once training runs (a fixed delay could land while the arguments are converted,
-    # before training starts, on a loaded machine); with a callback it may land inside it.
-    started = threading.Event()
+    # Ctrl-C every half second until `fit` returns. One is enough, but a signal that lands
+    # before training starts, or in a moment that drops it, is not what this test is about.
+    # The handler raises KeyboardInterrupt, as Python's default does, but only while `fit`
+    # runs, so a last signal after it returned does nothing. With a callback the signal may
+    # land inside the callback.
+    fitting, done = threading.Event(), threading.Event()
+
+    def handler(signum, frame):
+        if fitting.is_set():
+            raise KeyboardInterrupt
 
     def interrupt():
-        started.wait()
-        time.sleep(0.2)
-        os.kill(os.getpid(), signal.SIGINT)
+        while not done.wait(0.5):
+            os.kill(os.getpid(), signal.SIGINT)
 
-    def progress(p):
-        started.set()
-
-    if not with_callback:
-        # Without a callback nothing reports the start: a training of a million steps is
-        # surely running after a second.
-        threading.Timer(1.0, started.set).start()
+    previous = signal.signal(signal.SIGINT, handler)
     killer = threading.Thread(target=interrupt)
-    killer.start()
-    m = odemorph.DiffeoDS.fit(
-        sshape.positions,
-        sshape.velocities,
-        dt=sshape.dt,
-        iterations=1_000_000,
-        layers=1,
-        width=8,
-        progress=progress if with_callback else False,
-    )
-    killer.join()
+    try:
+        fitting.set()
+        killer.start()
+        m = odemorph.DiffeoDS.fit(
+            sshape.positions,
+            sshape.velocities,
+            dt=sshape.dt,
+            iterations=1_000_000,
+            layers=1,
+            width=8,
+            progress=(lambda p: None) if with_callback else False,
+        )
+    finally:
+        fitting.clear()
+        done.set()
+        killer.join()
+        signal.signal(signal.SIGINT, previous)
     r = m.report
     assert r["termination"] == "interrupted" and 0 < r["iterations_run"] < 1_000_000
     assert r["best_loss"] <= r["history"][0][1]
