@@ -165,13 +165,11 @@ pub fn protocol_table(
         md.push('\n');
         for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
             let _ = write!(md, "| {} |", b.label());
+            let ran = |m: MethodKind, s: Shape| of(m).iter().any(|t| t.shape == s.name());
             let both: Vec<Shape> = shapes
                 .iter()
                 .copied()
-                .filter(|s| {
-                    !shape_mean(MethodKind::Ode, *s, METRICS[0].1).is_empty()
-                        && !shape_mean(b, *s, METRICS[0].1).is_empty()
-                })
+                .filter(|&s| ran(MethodKind::Ode, s) && ran(b, s))
                 .collect();
             for (_, f) in METRICS {
                 let ours = per_shape(MethodKind::Ode, &both, f);

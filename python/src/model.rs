@@ -46,20 +46,12 @@ impl Watch {
         }
         Python::attach(|py| {
             if let Err(e) = py.check_signals() {
-                // Ctrl-C ends training with the best model; another handler's error propagates.
-                if !e.is_instance_of::<PyKeyboardInterrupt>(py) {
-                    self.error = Some(e);
-                }
-                return ControlFlow::Break(());
+                return self.stop(py, e);
             }
             let Some(callback) = &self.callback else {
                 return ControlFlow::Continue(());
             };
-            let answer = progress_dict(py, p).and_then(|d| callback.call1(py, (d,)));
-            match answer {
-                // A Ctrl-C that lands while the callback runs is raised inside it: it ends
-                // training with the best model, as between two steps.
-                Err(e) if e.is_instance_of::<PyKeyboardInterrupt>(py) => ControlFlow::Break(()),
+            match progress_dict(py, p).and_then(|d| callback.call1(py, (d,))) {
                 Ok(r)
                     if r.bind(py).is_instance_of::<PyBool>()
                         && !r.is_truthy(py).unwrap_or(true) =>
@@ -67,12 +59,18 @@ impl Watch {
                     ControlFlow::Break(())
                 }
                 Ok(_) => ControlFlow::Continue(()),
-                Err(e) => {
-                    self.error = Some(e);
-                    ControlFlow::Break(())
-                }
+                Err(e) => self.stop(py, e),
             }
         })
+    }
+
+    /// Ends training on a Python error: Ctrl-C, between two steps or inside the callback, keeps
+    /// the best model; any other error is kept to re-raise.
+    fn stop(&mut self, py: Python<'_>, e: PyErr) -> ControlFlow<()> {
+        if !e.is_instance_of::<PyKeyboardInterrupt>(py) {
+            self.error = Some(e);
+        }
+        ControlFlow::Break(())
     }
 }
 

@@ -228,8 +228,8 @@ pub(super) fn objective(
         return velocity();
     };
     let trajectory = || trajectory_loss_and_gradient(ds, data, rows, TAPE_BUDGET_BYTES / 4);
-    // One thread means one: the two terms run one after the other, so a one-thread job in a
-    // `lasa-bench` run occupies exactly one core.
+    // One thread means one, as for the shards above: with `threads == 1` the two terms run
+    // one after the other on the calling thread.
     let (vel, traj) = if config.threads == 1 {
         (velocity(), trajectory())
     } else {
