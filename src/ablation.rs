@@ -37,6 +37,7 @@ pub fn random_net(arch: Architecture, seed: u64) -> Result<Network> {
         seed,
         init: Init::Default,
         spectral_norm: None,
+        output_dim: None,
     })?)
 }
 

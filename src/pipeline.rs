@@ -6,8 +6,8 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use diffeo_ds::{
-    DiffeoDs, DsError, JacobianMode, LatentDynamics, Normalization, Progress, RolloutConfig,
-    SavedModel, TerminationReason, TrainReport, TrainingData,
+    DiffeoDs, DsError, JacobianMode, Normalization, Progress, RolloutConfig, SavedModel,
+    TerminationReason, TrainReport, TrainingData,
 };
 use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
@@ -191,8 +191,7 @@ pub fn train_ds(
                 .wrapping_add(RESTART_SEED_STRIDE * restart as u64),
             ..settings.clone()
         };
-        let flow = attempt.build_flow(target)?;
-        let mut ds = DiffeoDs::new(flow, LatentDynamics::identity(d), target.to_vec())?;
+        let mut ds = attempt.build_ds(target)?;
         let mut report = diffeo_ds::train(
             &mut ds,
             &sets.data,

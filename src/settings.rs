@@ -9,7 +9,10 @@ use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
 use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
-use diffeo_ds::{Flow, Integration, LrSchedule, Minibatch, Monitor, TrainConfig, TrajectoryLoss};
+use diffeo_ds::{
+    DiffeoDs, Flow, Integration, LatentDynamics, LrSchedule, Minibatch, Monitor, TrainConfig,
+    TrajectoryLoss,
+};
 use serde::{Deserialize, Serialize};
 
 use crate::names::{self, NameParser, Named};
@@ -146,8 +149,27 @@ pub struct TrainSettings {
     pub restarts: usize,
     /// The collapse threshold of `restarts`, as a fraction of the demonstrations' spread.
     pub collapse_fraction: f64,
+    /// Hidden layers of a learned speed s(x) = exp(σ(x)) multiplying f, σ an MLP with the
+    /// field's activation (0 = no learned speed; needs `trajectory_weight = 0`). Left out of
+    /// the saved file when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub speed_layers: usize,
+    /// Units per hidden layer of the speed MLP. Left out of the saved file at its default.
+    #[serde(skip_serializing_if = "is_default_speed_width")]
+    pub speed_width: usize,
     /// Seed of the network initialisation and of the minibatch order.
     pub seed: u64,
+}
+
+/// Units per hidden layer of the speed MLP by default.
+pub const DEFAULT_SPEED_WIDTH: usize = 32;
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+fn is_default_speed_width(n: &usize) -> bool {
+    *n == DEFAULT_SPEED_WIDTH
 }
 
 impl Default for TrainSettings {
@@ -179,6 +201,8 @@ impl Default for TrainSettings {
             trajectory_points_per_demo: 20,
             restarts: 0,
             collapse_fraction: 0.1,
+            speed_layers: 0,
+            speed_width: DEFAULT_SPEED_WIDTH,
             seed: 0,
         }
     }
@@ -258,6 +282,13 @@ pub struct TrainFlags {
     /// Restarts from a new seed when training collapses.
     #[arg(long)]
     pub restarts: Option<usize>,
+    /// Hidden layers of a learned speed s(x) = exp(σ(x)) (0 = none; needs
+    /// --trajectory-weight 0).
+    #[arg(long)]
+    pub speed_layers: Option<usize>,
+    /// Units per hidden layer of the learned speed.
+    #[arg(long)]
+    pub speed_width: Option<usize>,
 }
 
 /// Parses a duration in seconds: `90`, `90s`, `1.5m` or `2h`.
@@ -327,6 +358,8 @@ impl TrainFlags {
         set!(trajectory_weight => trajectory_weight);
         set!(trajectory_points => trajectory_points_per_demo);
         set!(restarts => restarts);
+        set!(speed_layers => speed_layers);
+        set!(speed_width => speed_width);
         s.validate()?;
         Ok(s)
     }
@@ -449,6 +482,16 @@ impl TrainSettings {
         if self.trajectory_points_per_demo == 0 {
             bail!("trajectory_points_per_demo must be at least 1");
         }
+        if self.speed_width == 0 {
+            bail!("speed_width must be at least 1");
+        }
+        if self.speed_layers > 0 && self.trajectory_weight > 0.0 {
+            bail!(
+                "a learned speed (speed_layers = {}) needs trajectory_weight = 0: the \
+                 trajectory term's closed-form solution holds only without a speed",
+                self.speed_layers
+            );
+        }
         self.sampling()?;
         self.schedule()?;
         self.monitor()?;
@@ -545,6 +588,7 @@ impl TrainSettings {
                 Init::Default
             },
             spectral_norm: None,
+            output_dim: None,
         };
         let net = Network::new(spec).context("building the network")?;
         let integration = Integration::Fixed {
@@ -557,6 +601,31 @@ impl TrainSettings {
             Flow::new(net, integration)
         }
         .context("building the flow")
+    }
+
+    /// The system on the flow of [`TrainSettings::build_flow`] with K = I, and with a learned
+    /// speed when `speed_layers > 0` (its output layer zero: s ≡ 1 at the start).
+    ///
+    /// # Errors
+    /// As [`TrainSettings::build_flow`]; a failed solve for y*.
+    pub fn build_ds(&self, target: &[f64]) -> Result<DiffeoDs> {
+        let flow = self.build_flow(target)?;
+        let ds = DiffeoDs::new(
+            flow,
+            LatentDynamics::identity(target.len()),
+            target.to_vec(),
+        )?;
+        if self.speed_layers == 0 {
+            return Ok(ds);
+        }
+        let sigma = diffeo_ds::speed_network(
+            target.len(),
+            self.speed_layers,
+            self.speed_width,
+            self.activation()?,
+            self.seed,
+        )?;
+        Ok(ds.with_speed(sigma)?)
     }
 
     /// The optimiser settings of `diffeo_ds::train`.

@@ -9,7 +9,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::flow::{Flow, FlowWorkspace, check_batch};
 use crate::integration::Direction;
+use crate::speed::{check_speed_network, speeds_into};
 use crate::{DsError, autograd};
+use neural_field::Network;
 use neural_field::dense::Lu;
 
 /// How the push-forward term J_1(y) f0(y) is computed. All four agree to solver accuracy.
@@ -171,15 +173,18 @@ impl LatentDynamics {
 
 /// A learned, globally asymptotically stable dynamical system ẋ = f(x) with equilibrium x*.
 ///
-/// f(x) = J_1(y) f0(y) with y = φ_1⁻¹(x), f0(y) = −K (y − y*) and y* = φ_1⁻¹(x*), so f(x*) = 0
-/// exactly and V(x) = (φ_1⁻¹(x) − y*)ᵀ K (φ_1⁻¹(x) − y*) is a Lyapunov function:
-/// V̇ = −2 ‖K (y − y*)‖² < 0 away from x*.
+/// f(x) = s(x) J_1(y) f0(y) with y = φ_1⁻¹(x), f0(y) = −K (y − y*), y* = φ_1⁻¹(x*) and an
+/// optional learned speed s(x) = exp(σ(x)) > 0 (s ≡ 1 without one), so f(x*) = 0 exactly and
+/// V(x) = (φ_1⁻¹(x) − y*)ᵀ K (φ_1⁻¹(x) − y*) is a Lyapunov function:
+/// V̇ = −2 s(x) ‖K (y − y*)‖² < 0 away from x*.
 #[derive(Debug, Clone)]
 pub struct DiffeoDs {
     flow: Flow,
     latent: LatentDynamics,
     target: Vec<f64>,
     latent_target: Vec<f64>,
+    /// σ of the learned speed s = exp(σ), if any.
+    speed: Option<Network>,
 }
 
 impl DiffeoDs {
@@ -201,6 +206,7 @@ impl DiffeoDs {
             latent,
             latent_target: target.clone(),
             target,
+            speed: None,
         };
         ds.refresh_latent_target()?;
         Ok(ds)
@@ -247,6 +253,85 @@ impl DiffeoDs {
     /// y* = φ_1⁻¹(x*).
     pub fn latent_target(&self) -> &[f64] {
         &self.latent_target
+    }
+
+    /// The system with a learned speed s(x) = exp(σ(x)) multiplying f; `sigma` maps ℝᵈ to ℝ
+    /// (see [`crate::speed_network`]).
+    ///
+    /// # Errors
+    /// [`DsError::InvalidConfig`] if `sigma`'s dimensions are not d → 1.
+    pub fn with_speed(mut self, sigma: Network) -> Result<Self, DsError> {
+        check_speed_network(&sigma, self.dim())?;
+        self.speed = Some(sigma);
+        Ok(self)
+    }
+
+    /// σ of the learned speed, if the system has one.
+    pub fn speed_network(&self) -> Option<&Network> {
+        self.speed.as_ref()
+    }
+
+    /// The speed s(x) = exp(σ(x)) (1 without a learned speed).
+    ///
+    /// # Errors
+    /// Wrong length or non-finite `x`.
+    pub fn speed(&self, x: &[f64]) -> Result<f64, DsError> {
+        self.flow.check_point(x, "query point")?;
+        let Some(sigma) = &self.speed else {
+            return Ok(1.0);
+        };
+        let mut s = Vec::with_capacity(1);
+        speeds_into(sigma, x, &mut s, &mut neural_field::Workspace::new(sigma));
+        check_finite(&s).map_err(|_| DsError::NonFinite { what: "speed s(x)" })?;
+        Ok(s[0])
+    }
+
+    /// Every trainable parameter: the field's, then the speed network's.
+    pub fn params(&self) -> Vec<f64> {
+        let mut p = self.flow.field().params().to_vec();
+        if let Some(sigma) = &self.speed {
+            p.extend_from_slice(sigma.params());
+        }
+        p
+    }
+
+    /// The number of trainable parameters ([`DiffeoDs::params`]'s length).
+    pub fn num_params(&self) -> usize {
+        self.flow.field().num_params() + self.speed.as_ref().map_or(0, Network::num_params)
+    }
+
+    /// Sets every trainable parameter, in [`DiffeoDs::params`]' order; call
+    /// [`DiffeoDs::refresh_latent_target`] afterwards.
+    ///
+    /// # Panics
+    /// If `params` does not have [`DiffeoDs::num_params`] entries.
+    #[track_caller]
+    pub fn set_params(&mut self, params: &[f64]) {
+        assert_eq!(params.len(), self.num_params(), "set_params: wrong length");
+        let (field, sigma) = params.split_at(self.flow.field().num_params());
+        self.flow.field_mut().set_params(field);
+        if let Some(net) = &mut self.speed {
+            net.set_params(sigma);
+        }
+    }
+
+    /// `f ← s(x) f` row by row for the points `xs` and their velocities `f` (no-op without a
+    /// learned speed); `speeds` receives s.
+    fn scale_by_speed(
+        &self,
+        xs: &[f64],
+        f: &mut [f64],
+        speeds: &mut Vec<f64>,
+        ws: &mut FlowWorkspace,
+    ) {
+        let Some(sigma) = &self.speed else {
+            return;
+        };
+        speeds_into(sigma, xs, speeds, &mut ws.net);
+        let d = self.dim();
+        for (row, s) in f.chunks_exact_mut(d).zip(speeds.iter()) {
+            row.iter_mut().for_each(|v| *v *= s);
+        }
     }
 
     /// Fresh scratch space for queries.
@@ -306,6 +391,9 @@ impl DiffeoDs {
             self.latent.velocity_into(&y, &self.latent_target, out);
             ws.lu.factor(&k);
             solve_push_forward(&ws.lu, out)?;
+            let mut speeds = std::mem::take(&mut ws.scratch);
+            self.scale_by_speed(x, out, &mut speeds, ws);
+            ws.scratch = speeds;
             check_finite(out)
         } else {
             // One point is the batch of one: the block-major state [z, w₁, …] of a single
@@ -449,11 +537,14 @@ impl DiffeoDs {
             }
             JacobianMode::Autograd => unreachable!("the callers handle it point by point"),
         }
+        let mut speeds = std::mem::take(&mut ws.scratch);
+        self.scale_by_speed(xs, out, &mut speeds, ws);
+        ws.scratch = speeds;
         check_finite(out)
     }
 
     /// The Lyapunov function V(x) = (y − y*)ᵀ K (y − y*), y = φ_1⁻¹(x), and its derivative
-    /// along the system, V̇ = −2 ‖K (y − y*)‖² (exact for the latent image of f).
+    /// along the system, V̇ = −2 s(x) ‖K (y − y*)‖² (exact for the latent image of f).
     ///
     /// # Errors
     /// Wrong length or non-finite `x`; a failed solve.
@@ -466,7 +557,7 @@ impl DiffeoDs {
         let v = self.latent.energy(&y, &self.latent_target);
         let mut ky = vec![0.0; d];
         self.latent.velocity_into(&y, &self.latent_target, &mut ky);
-        let v_dot = -2.0 * ky.iter().map(|k| k * k).sum::<f64>();
+        let v_dot = -2.0 * self.speed(x)? * ky.iter().map(|k| k * k).sum::<f64>();
         Ok((v, v_dot))
     }
 }

@@ -8,6 +8,7 @@ mod flow;
 mod integration;
 mod model_file;
 mod rollout;
+mod speed;
 mod stability;
 mod tape_flow;
 mod train;
@@ -21,6 +22,7 @@ pub use flow::{Flow, FlowJacobian, FlowWorkspace};
 pub use integration::Integration;
 pub use model_file::{MODEL_FORMAT, MODEL_VERSION, Normalization, SavedModel, write_atomically};
 pub use rollout::{Rollout, RolloutConfig, TimeStepper};
+pub use speed::speed_network;
 pub use stability::{PathCheck, PathOutcome, check_paths, error_chain};
 pub use train::{
     DemoSpan, LrSchedule, Minibatch, Monitor, Progress, TerminationReason, TrainConfig,

@@ -78,6 +78,9 @@ struct ModelFile {
     /// The point a pinned flow fixes (absent for an unpinned one).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pin: Option<Vec<f64>>,
+    /// σ of a learned speed s = exp(σ) (absent without one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    speed: Option<Network>,
     normalization: Option<Normalization>,
     /// `fnv1a64:` and the hash of the canonical form (absent in version 1 and while hashing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -124,6 +127,7 @@ impl SavedModel {
             latent: self.ds.latent().clone(),
             target: self.ds.target().to_vec(),
             pin: self.ds.flow().pin().map(<[f64]>::to_vec),
+            speed: self.ds.speed_network().cloned(),
             normalization: self.normalization.clone(),
             checksum: None,
         };
@@ -225,7 +229,10 @@ impl SavedModel {
             None => Flow::new(file.network, file.integration),
         }
         .map_err(|e| bad(e.to_string()))?;
-        let ds = DiffeoDs::new(flow, latent, file.target).map_err(|e| bad(e.to_string()))?;
+        let mut ds = DiffeoDs::new(flow, latent, file.target).map_err(|e| bad(e.to_string()))?;
+        if let Some(sigma) = file.speed {
+            ds = ds.with_speed(sigma).map_err(|e| bad(e.to_string()))?;
+        }
         if let Some(n) = &file.normalization
             && (!(n.scale.is_finite() && n.scale > 0.0)
                 || n.offset.len() != ds.dim()

@@ -58,8 +58,16 @@ fn row_times(data: &TrainingData, rows: &[usize]) -> Result<Vec<(usize, usize, f
         .collect()
 }
 
-/// The diagonal of K, or an error if K is not diagonal.
+/// The diagonal of K, or an error if K is not diagonal or the system has a learned speed (the
+/// closed-form solution holds for s ≡ 1 only: a speed changes when the path is travelled).
 fn diagonal_gain(ds: &DiffeoDs) -> Result<Vec<f64>, DsError> {
+    if ds.speed_network().is_some() {
+        return Err(DsError::InvalidConfig(
+            "the trajectory loss has no closed form with a learned speed; \
+             set its weight to 0 (trajectory_weight = 0) or train without a speed"
+                .into(),
+        ));
+    }
     let d = ds.dim();
     let k = ds.latent().gain();
     let off_diagonal = (0..d * d).any(|ij| ij / d != ij % d && k[ij] != 0.0);

@@ -16,6 +16,7 @@ pub fn mlp(d: usize, layers: usize, width: usize, seed: u64) -> Network {
         seed,
         init: Init::Default,
         spectral_norm: None,
+        output_dim: None,
     })
     .unwrap()
 }

@@ -7,15 +7,17 @@ use crate::common::rk4;
 
 fn loss_at(ds: &DiffeoDs, params: &[f64], xs: &[f64], vs: &[f64]) -> f64 {
     let mut ds = ds.clone();
-    ds.flow_mut().field_mut().set_params(params);
+    ds.set_params(params);
     loss_and_gradient(&ds, xs, vs).unwrap().0
 }
 
 fn check(architecture: Architecture, seed: u64) {
-    check_flow(architecture, seed, false);
+    check_flow(architecture, seed, false, false);
 }
 
-fn check_flow(architecture: Architecture, seed: u64, pinned: bool) {
+/// The system of the gradient checks; with `speed`, a learned speed with random (non-zero)
+/// parameters.
+fn check_flow(architecture: Architecture, seed: u64, pinned: bool, speed: bool) {
     let net = Network::new(NetworkSpec {
         architecture,
         activation: Activation::Tanh,
@@ -23,6 +25,7 @@ fn check_flow(architecture: Architecture, seed: u64, pinned: bool) {
         seed,
         init: Init::Default,
         spectral_norm: None,
+        output_dim: None,
     })
     .unwrap();
     let target = vec![0.1, -0.1];
@@ -32,12 +35,16 @@ fn check_flow(architecture: Architecture, seed: u64, pinned: bool) {
         Flow::new(net, rk4(3)).unwrap()
     };
     let latent = LatentDynamics::new(2, vec![1.5, 0.2, 0.2, 0.8]).unwrap();
-    let ds = DiffeoDs::new(flow, latent, target).unwrap();
+    let mut ds = DiffeoDs::new(flow, latent, target).unwrap();
+    if speed {
+        ds = ds.with_speed(random_speed(seed)).unwrap();
+    }
     let xs = [0.5, 0.2, -0.3, 0.4, 0.1, -0.6, -0.2, -0.1];
     let vs = [-1.0, 0.3, 0.2, -0.5, 0.0, 0.9, 0.4, 0.1];
     let (value, grad) = loss_and_gradient(&ds, &xs, &vs).unwrap();
     assert!(value > 0.0);
-    let params = ds.flow().field().params().to_vec();
+    let params = ds.params();
+    assert_eq!(grad.len(), params.len());
     let h = 1e-6;
     let mut worst: f64 = 0.0;
     for i in 0..params.len() {
@@ -79,7 +86,34 @@ fn gradient_of_a_pinned_flow_matches_finite_differences() {
         },
         6,
         true,
+        false,
     );
+}
+
+/// A speed network σ: ℝ² → ℝ (2 × 6 tanh) with every parameter drawn from `seed`, so that
+/// s = exp(σ) varies over the plane.
+pub fn random_speed(seed: u64) -> diffeo_ds::neural_field::Network {
+    let mut sigma = diffeo_ds::speed_network(2, 2, 6, Activation::Tanh, seed).unwrap();
+    let params: Vec<f64> = (0..sigma.num_params())
+        .map(|i| ((i as f64 + 1.0) * 0.73 + seed as f64).sin() * 0.8)
+        .collect();
+    sigma.set_params(&params);
+    sigma
+}
+
+#[test]
+fn gradient_with_a_learned_speed_matches_finite_differences() {
+    for pinned in [false, true] {
+        check_flow(
+            Architecture::Mlp {
+                hidden_layers: 2,
+                width: 5,
+            },
+            7,
+            pinned,
+            true,
+        );
+    }
 }
 
 #[test]

@@ -37,6 +37,7 @@ proptest! {
             seed,
             init: Init::Default,
             spectral_norm: None,
+            output_dim: None,
         }).unwrap();
         let flow = Flow::new(net, rk4(20)).unwrap();
         let (e1, e2) = round_trips(&flow, &x, &mut flow.workspace());

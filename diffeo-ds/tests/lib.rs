@@ -8,5 +8,6 @@ mod gradient;
 mod invertibility;
 mod jacobian;
 mod model_file;
+mod speed;
 mod training;
 mod trajectory;

@@ -32,6 +32,8 @@ fn assert_bit_identical(a: &SavedModel, b: &SavedModel, what: &str) {
         "{what}"
     );
     assert_eq!(a.normalization, b.normalization, "{what}");
+    let speed = |m: &SavedModel| m.ds.speed_network().map(|n| (*n.spec(), bits(n.params())));
+    assert_eq!(speed(a), speed(b), "{what}");
     for x in [[0.3, 0.1], [-0.4, 0.2]] {
         let (va, vb) = (
             a.ds.velocity(&x, JacobianMode::Tangent).unwrap(),
@@ -180,6 +182,22 @@ fn sub(name: &str) -> std::path::PathBuf {
         .join(name);
     std::fs::create_dir_all(&d).unwrap();
     d
+}
+
+#[test]
+fn a_learned_speed_round_trips_bit_for_bit() {
+    let ds = random_ds(2, 5, 10, vec![0.05, -0.02])
+        .with_speed(crate::gradient::random_speed(3))
+        .unwrap();
+    let model = SavedModel {
+        ds,
+        normalization: None,
+    };
+    let path = sub("speed").join("model.json");
+    model.save(&path).unwrap();
+    let back = SavedModel::load(&path).unwrap();
+    assert!(back.ds.speed_network().is_some());
+    assert_bit_identical(&model, &back, "learned speed");
 }
 
 #[test]

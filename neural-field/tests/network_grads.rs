@@ -15,6 +15,7 @@ pub fn specs() -> Vec<NetworkSpec> {
         seed,
         init: Init::Default,
         spectral_norm: None,
+        output_dim: None,
     };
     vec![
         base(

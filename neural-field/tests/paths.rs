@@ -322,3 +322,70 @@ fn paper_architectures_have_the_expected_parameter_counts_and_evaluate() {
         assert!(jac.iter().all(|x| x.is_finite()));
     }
 }
+
+/// A network with p ≠ d outputs: every tape-free path agrees with the tape, and the p × d
+/// Jacobian equals central differences of the output.
+#[test]
+fn a_network_with_its_own_output_dimension_agrees_on_every_path() {
+    for arch in [
+        Architecture::Mlp {
+            hidden_layers: 2,
+            width: 7,
+        },
+        Architecture::ResNetLn {
+            blocks: 1,
+            width: 5,
+        },
+    ] {
+        let (d, p) = (2, 3);
+        let net = Network::new(NetworkSpec {
+            architecture: arch,
+            output_dim: Some(p),
+            ..NetworkSpec::mlp(d, 1, 1, Activation::Tanh)
+        })
+        .unwrap();
+        assert_eq!(net.output_dim(), p);
+        let mut g = rng(71);
+        let b = 4;
+        let x = random_matrix(&mut g, b, d, -1.0, 1.0);
+        let tan = random_matrix(&mut g, b, d, -1.0, 1.0);
+        let t = 0.3;
+        let mut tape = Tape::new();
+        let params = net.params_on_tape(&mut tape);
+        let (xv, tv) = (tape.constant(x.clone()), tape.constant(tan.clone()));
+        let (v, dv) = net.forward_tape(&mut tape, &params, xv, t, &[tv]);
+        assert_eq!(tape.value(v).shape(), (b, p));
+        let mut ws = Workspace::new(&net);
+        let (mut vb, mut tb) = (Matrix::zeros(b, p), vec![Matrix::zeros(b, p)]);
+        net.eval_batch(&x, t, std::slice::from_ref(&tan), &mut vb, &mut tb, &mut ws);
+        let mut stacked_in = x.as_slice().to_vec();
+        stacked_in.extend_from_slice(tan.as_slice());
+        let mut stacked_out = vec![0.0; 2 * b * p];
+        net.eval_stacked(b, t, &stacked_in, &mut stacked_out, &mut ws);
+        let close = |a: &[f64], c: &[f64]| a.iter().zip(c).all(|(u, w)| (u - w).abs() <= 1e-12);
+        assert!(close(vb.as_slice(), tape.value(v).as_slice()));
+        assert!(close(tb[0].as_slice(), tape.value(dv[0]).as_slice()));
+        assert!(close(&stacked_out[..b * p], vb.as_slice()));
+        assert!(close(&stacked_out[b * p..], tb[0].as_slice()));
+        for row in 0..b {
+            let (mut one, mut tan_out) = (vec![0.0; p], vec![0.0; p]);
+            net.eval_with_tangents(x.row(row), t, tan.row(row), &mut one, &mut tan_out, &mut ws);
+            assert!(close(&one, vb.row(row)) && close(&tan_out, tb[0].row(row)));
+            let mut jac = vec![0.0; p * d];
+            net.jacobian(x.row(row), t, &mut jac, &mut ws);
+            for c in 0..d {
+                let h = 1e-6;
+                let (mut up, mut down) = (x.row(row).to_vec(), x.row(row).to_vec());
+                up[c] += h;
+                down[c] -= h;
+                let (mut vu, mut vd) = (vec![0.0; p], vec![0.0; p]);
+                net.eval(&up, t, &mut vu, &mut ws);
+                net.eval(&down, t, &mut vd, &mut ws);
+                for r in 0..p {
+                    let fd = (vu[r] - vd[r]) / (2.0 * h);
+                    assert!((jac[r * d + c] - fd).abs() <= 1e-7, "{arch:?} J[{r}][{c}]");
+                }
+            }
+        }
+    }
+}

@@ -342,7 +342,7 @@ pub fn train(
         Ok((train_loss, mon))
     };
     let (initial_loss, initial_mon) = monitored(ds)?;
-    let mut best_params = ds.flow().field().params().to_vec();
+    let mut best_params = ds.params();
     let mut best_loss = initial_mon;
     let mut best_train = initial_loss;
     let mut best_iteration = 0;
@@ -391,7 +391,7 @@ pub fn train(
                 if let Some(c) = config.grad_clip {
                     clip_grad_norm(&mut grad, c);
                 }
-                let mut params = ds.flow().field().params().to_vec();
+                let mut params = ds.params();
                 adam.config.lr = lr;
                 adam.step(&mut params, &grad);
                 if params.iter().all(|p| p.is_finite()) {
@@ -406,8 +406,8 @@ pub fn train(
         let value = match step {
             Ok((value, params)) => {
                 last_good.clone_from(&params);
+                ds.set_params(&params);
                 let net = ds.flow_mut().field_mut();
-                net.set_params(&params);
                 if net.spec().spectral_norm.is_some() {
                     // One power-iteration round per step, as spectral normalisation prescribes.
                     net.update_spectral_norm();
@@ -419,10 +419,10 @@ pub fn train(
                 retries += 1;
                 rollbacks += 1;
                 backoff *= 0.5;
-                ds.flow_mut().field_mut().set_params(&last_good);
+                ds.set_params(&last_good);
                 adam.reset();
                 if retries > config.max_retries {
-                    ds.flow_mut().field_mut().set_params(&best_params);
+                    ds.set_params(&best_params);
                     ds.refresh_latent_target()?;
                     return Err(DsError::Diverged {
                         iteration: it,
@@ -450,7 +450,7 @@ pub fn train(
                         best_loss = mon;
                         best_train = train_loss;
                         best_iteration = it + 1;
-                        best_params = ds.flow().field().params().to_vec();
+                        best_params = ds.params();
                         evals_since_best = 0;
                     } else {
                         evals_since_best += 1;
@@ -484,7 +484,7 @@ pub fn train(
             break;
         }
     }
-    ds.flow_mut().field_mut().set_params(&best_params);
+    ds.set_params(&best_params);
     ds.refresh_latent_target()?;
     let termination = match stop {
         Some(r) if iterations_run < config.iterations => r,

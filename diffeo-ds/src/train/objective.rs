@@ -1,7 +1,7 @@
 //! The training objective: the velocity loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² and its exact gradient
 //! through both solves, sharded over threads, plus the optional trajectory term.
 
-use neural_field::Matrix;
+use neural_field::{Matrix, Workspace};
 use ode_solvers::Tableau;
 use rayon::prelude::*;
 
@@ -9,6 +9,7 @@ use crate::DsError;
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
 use crate::integration::Direction;
+use crate::speed::{speed_gradient, speeds_into};
 use crate::tape_flow::{Segment, fixed_scheme};
 use crate::trajectory::trajectory_loss_and_gradient;
 
@@ -46,7 +47,8 @@ pub(super) fn check_dim(ds: &DiffeoDs, data: &TrainingData) -> Result<(), DsErro
 const TAPE_BUDGET_BYTES: usize = 512 << 20;
 
 /// The loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² with f from the `Tangent` construction, and its exact
-/// gradient with respect to the network's flat parameter vector (single-threaded).
+/// gradient with respect to [`DiffeoDs::params`] (the field's parameters, then the learned
+/// speed's; single-threaded).
 ///
 /// Positions and velocities are M × d row-major. y* = φ_1⁻¹(x*) is recomputed on the tape
 /// (it depends on the parameters), so the loss does not need a refreshed latent target.
@@ -115,7 +117,7 @@ pub fn loss_and_gradient_sharded(
         bounds.par_iter().map(run).collect()
     };
     let mut value = 0.0;
-    let mut grad = vec![0.0; ds.flow().field().num_params()];
+    let mut grad = vec![0.0; ds.num_params()];
     for part in parts {
         let (v, g) = part?;
         value += v;
@@ -169,20 +171,27 @@ fn shard_loss_and_gradient(
     // 3. Forward solve of [z, w]: w₁ = J_1(y) f0(y) = f(x).
     let fwd = Segment::of(ds.flow(), tableau, steps, Direction::Forward);
     let fwd_points = fwd.run(vec![ys, w0], tape_budget);
-    let f = &fwd_points.last()[1];
+    let w1 = &fwd_points.last()[1];
 
-    // The shard's loss and its adjoint 2 (f − ẋ) / M.
+    // f = s(x) w₁ (s ≡ 1 without a learned speed). The shard's loss, the adjoint of w₁,
+    // 2 s (f − ẋ) / M, and that of each speed, 2 (f − ẋ)·w₁ / M.
+    let mut speeds = Vec::new();
+    match ds.speed_network() {
+        Some(sigma) => speeds_into(sigma, positions, &mut speeds, &mut Workspace::new(sigma)),
+        None => speeds.resize(m, 1.0),
+    }
     let mut value = 0.0;
     let mut adj_f = Matrix::zeros(m, d);
-    for ((a, fv), xv) in adj_f
-        .as_mut_slice()
-        .iter_mut()
-        .zip(f.as_slice())
-        .zip(velocities)
-    {
-        let r = fv - xv;
-        value += r * r;
-        *a = 2.0 * r / m_total as f64;
+    let mut adj_speed = vec![0.0; m];
+    let scale = 2.0 / m_total as f64;
+    for b in 0..m {
+        let (s, w, a) = (speeds[b], w1.row(b), adj_f.row_mut(b));
+        for j in 0..d {
+            let r = s * w[j] - velocities[b * d + j];
+            value += r * r;
+            a[j] = scale * s * r;
+            adj_speed[b] += scale * r * w[j];
+        }
     }
     value /= m_total as f64;
     if !value.is_finite() {
@@ -208,6 +217,11 @@ fn shard_loss_and_gradient(
 
     // 6. Back through the backward solve (shard and target together).
     back.backprop(&back_points, vec![adj_latent], &mut grad);
+    // 7. The speed network's parameters come after the field's.
+    if let Some(sigma) = ds.speed_network() {
+        let xs = Matrix::from_slice(m, d, positions);
+        grad.extend(speed_gradient(sigma, &xs, &adj_speed));
+    }
     Ok((value, grad))
 }
 

@@ -9,17 +9,18 @@ use crate::few_rows::{self, FEW_ROWS, matmul_few_rows, on_worker};
 use crate::matrix::Matrix;
 
 impl Network {
-    /// v(t, x) for one point into `v_out` (length d), no allocation after the workspace warms up.
+    /// v(t, x) for one point into `v_out` (length p, the output dimension: d for a velocity
+    /// field), no allocation after the workspace warms up.
     ///
     /// # Panics
-    /// If `x` or `v_out` is not of length d.
+    /// If `x` is not of length d or `v_out` not of length p.
     #[track_caller]
     pub fn eval(&self, x: &[f64], t: f64, v_out: &mut [f64], ws: &mut Workspace) {
         self.eval_with_tangents(x, t, &[], v_out, &mut [], ws);
     }
 
-    /// v(t, x) and Dv(t, x)·Tᵢ for k tangents (`tangents` and `tangents_out` are k × d
-    /// row-major).
+    /// v(t, x) and Dv(t, x)·Tᵢ for k tangents (`tangents` is k × d row-major, `tangents_out`
+    /// k × p).
     ///
     /// # Panics
     /// If the buffer lengths do not match.
@@ -33,14 +34,14 @@ impl Network {
         tangents_out: &mut [f64],
         ws: &mut Workspace,
     ) {
-        let d = self.spec.input_dim;
+        let (d, p) = (self.spec.input_dim, self.spec.outputs());
         assert!(
-            x.len() == d && v_out.len() == d,
-            "eval: x and v_out must have length {d}"
+            x.len() == d && v_out.len() == p,
+            "eval: x must have length {d} and v_out length {p}"
         );
         assert!(
-            tangents.len().is_multiple_of(d) && tangents_out.len() == tangents.len(),
-            "eval: tangents must be k×{d}"
+            tangents.len().is_multiple_of(d) && tangents_out.len() == tangents.len() / d * p,
+            "eval: tangents must be k×{d} and their outputs k×{p}"
         );
         let k = tangents.len() / d;
         self.run(
@@ -56,18 +57,18 @@ impl Network {
             },
             ws,
         );
-        let out = &ws.cur[..(1 + k) * d];
-        v_out.copy_from_slice(&out[..d]);
-        tangents_out.copy_from_slice(&out[d..]);
+        let out = &ws.cur[..(1 + k) * p];
+        v_out.copy_from_slice(&out[..p]);
+        tangents_out.copy_from_slice(&out[p..]);
     }
 
     /// v and tangents for `b` points at once on a block-major stack: `input` holds
     /// `[X; T₁; …; T_k]`, each block `b × d` row-major (for one point, `[x, t₁, …, t_k]`), and
-    /// `output` receives `[V; Dv·T₁; …; Dv·T_k]` in the same layout. One matrix product per
-    /// layer for the whole stack; no allocation after the workspace warms up.
+    /// `output` receives `[V; Dv·T₁; …; Dv·T_k]` in the same layout with blocks `b × p`. One
+    /// matrix product per layer for the whole stack; no allocation after the workspace warms up.
     ///
     /// # Panics
-    /// If `input` is not `(1 + k)·b·d` long for some k, or `output` differs in length.
+    /// If `input` is not `(1 + k)·b·d` long for some k, or `output` not `(1 + k)·b·p`.
     #[track_caller]
     pub fn eval_stacked(
         &self,
@@ -77,10 +78,10 @@ impl Network {
         output: &mut [f64],
         ws: &mut Workspace,
     ) {
-        let d = self.spec.input_dim;
+        let (d, p) = (self.spec.input_dim, self.spec.outputs());
         assert!(
-            b > 0 && input.len().is_multiple_of(b * d) && output.len() == input.len(),
-            "eval_stacked: input and output must be (1 + k)·{b}·{d} long"
+            b > 0 && input.len().is_multiple_of(b * d) && output.len() == input.len() / d * p,
+            "eval_stacked: input must be (1 + k)·{b}·{d} long and output (1 + k)·{b}·{p}"
         );
         let k = input.len() / (b * d) - 1;
         self.run(
@@ -93,19 +94,19 @@ impl Network {
             },
             ws,
         );
-        output.copy_from_slice(&ws.cur[..input.len()]);
+        output.copy_from_slice(&ws.cur[..output.len()]);
     }
 
-    /// The input Jacobian Dv(t, x) (d × d row-major) into `jac_out`.
+    /// The input Jacobian Dv(t, x) (p × d row-major) into `jac_out`.
     ///
     /// # Panics
-    /// If `x.len() != d` or `jac_out.len() != d²`.
+    /// If `x.len() != d` or `jac_out.len() != p·d`.
     #[track_caller]
     pub fn jacobian(&self, x: &[f64], t: f64, jac_out: &mut [f64], ws: &mut Workspace) {
-        let d = self.spec.input_dim;
+        let (d, p) = (self.spec.input_dim, self.spec.outputs());
         assert!(
-            x.len() == d && jac_out.len() == d * d,
-            "jacobian: x must have length d and jac_out d²"
+            x.len() == d && jac_out.len() == p * d,
+            "jacobian: x must have length d and jac_out p·d"
         );
         self.run(
             1,
@@ -123,14 +124,15 @@ impl Network {
         );
         // Row i of the tangent block is Dv eᵢ = column i of Dv.
         for i in 0..d {
-            for r in 0..d {
-                jac_out[r * d + i] = ws.cur[(1 + i) * d + r];
+            for r in 0..p {
+                jac_out[r * d + i] = ws.cur[(1 + i) * p + r];
             }
         }
     }
 
-    /// Batched tape-free evaluation: `x` is `B × d`; writes v into `v_out` (`B × d`) and
-    /// Dv·Tᵢ into `tangents_out[i]` for each `tangents[i]` (`B × d`). Products go through faer.
+    /// Batched tape-free evaluation: `x` is `B × d`; writes v into `v_out` (`B × p`) and
+    /// Dv·Tᵢ into `tangents_out[i]` (`B × p`) for each `tangents[i]` (`B × d`). Products go
+    /// through faer.
     ///
     /// # Panics
     /// On shape mismatches.
@@ -144,10 +146,10 @@ impl Network {
         tangents_out: &mut [Matrix],
         ws: &mut Workspace,
     ) {
-        let d = self.spec.input_dim;
+        let (d, p) = (self.spec.input_dim, self.spec.outputs());
         let b = x.rows();
         assert_eq!(x.cols(), d, "eval_batch: x must be B×{d}");
-        assert_eq!(v_out.shape(), (b, d), "eval_batch: v_out must be B×d");
+        assert_eq!(v_out.shape(), (b, p), "eval_batch: v_out must be B×{p}");
         assert_eq!(
             tangents.len(),
             tangents_out.len(),
@@ -155,8 +157,8 @@ impl Network {
         );
         for (ti, to) in tangents.iter().zip(tangents_out.iter()) {
             assert!(
-                ti.shape() == (b, d) && to.shape() == (b, d),
-                "eval_batch: tangents must be B×d"
+                ti.shape() == (b, d) && to.shape() == (b, p),
+                "eval_batch: tangents must be B×d and their outputs B×p"
             );
         }
         let k = tangents.len();
@@ -170,17 +172,17 @@ impl Network {
             },
             ws,
         );
-        let out = &ws.cur[..(1 + k) * b * d];
-        v_out.as_mut_slice().copy_from_slice(&out[..b * d]);
+        let out = &ws.cur[..(1 + k) * b * p];
+        v_out.as_mut_slice().copy_from_slice(&out[..b * p]);
         for (i, to) in tangents_out.iter_mut().enumerate() {
             to.as_mut_slice()
-                .copy_from_slice(&out[(i + 1) * b * d..(i + 2) * b * d]);
+                .copy_from_slice(&out[(i + 1) * b * p..(i + 2) * b * p]);
         }
     }
 
     /// The shared tape-free forward pass over `(1 + k)·b` stacked rows; `fill(block, row, buf)`
     /// writes the first d entries of input row `row` of `block` (the time column is added here).
-    /// On return `ws.cur` holds the `(1 + k)·b × d` output.
+    /// On return `ws.cur` holds the `(1 + k)·b × p` output.
     fn run(
         &self,
         b: usize,

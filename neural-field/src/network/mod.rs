@@ -160,6 +160,11 @@ impl Network {
         self.spec.input_dim
     }
 
+    /// Output dimension p (d for a velocity field).
+    pub fn output_dim(&self) -> usize {
+        self.spec.outputs()
+    }
+
     /// Number of parameters.
     pub fn num_params(&self) -> usize {
         self.params.len()

@@ -48,8 +48,8 @@ impl Network {
 
     /// The field and its forward tangents on the tape.
     ///
-    /// `x` is `B × d`; each tangent `Tᵢ` is `B × d`. Returns `v` (`B × d`, row b = v(t, x_b)) and
-    /// `dv[i]` (`B × d`, row b = Dv(t, x_b) · `Tᵢ[b]`, the spatial Jacobian only). Primal and
+    /// `x` is `B × d`; each tangent `Tᵢ` is `B × d`. Returns `v` (`B × p`, row b = v(t, x_b)) and
+    /// `dv[i]` (`B × p`, row b = Dv(t, x_b) · `Tᵢ[b]`, the spatial Jacobian only). Primal and
     /// tangent rows are stacked so each layer is one matrix product; reverse mode through the
     /// result gives parameter gradients of losses containing Dv (reverse over forward).
     ///
@@ -135,10 +135,15 @@ impl Network {
     /// of Dv is Dv·eᵢ) and one per-row transpose.
     ///
     /// # Panics
-    /// If `x` is not `B × d`.
+    /// If `x` is not `B × d`, or the network's output dimension is not d.
     #[track_caller]
     pub fn jacobian_tape(&self, tape: &mut Tape, p: &NetParams, x: Var, t: f64) -> (Var, Var) {
         let d = self.spec.input_dim;
+        assert_eq!(
+            self.spec.outputs(),
+            d,
+            "jacobian_tape: needs a square Jacobian (output dimension d)"
+        );
         let b = tape.value(x).rows();
         let units: Vec<Var> = (0..d)
             .map(|i| {

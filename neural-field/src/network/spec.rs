@@ -8,7 +8,8 @@ use crate::activation::Activation;
 /// The ε inside layer normalisation's √(σ² + ε).
 pub const LAYER_NORM_EPS: f64 = 1e-5;
 
-/// Network shape. Every variant maps the input row `[x, t]` (d + 1 entries) to ℝᵈ.
+/// Network shape. Every variant maps the input row `[x, t]` (d + 1 entries) to ℝᵈ (or to
+/// ℝᵖ with [`NetworkSpec::output_dim`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Architecture {
     /// FC-n: `hidden_layers` dense layers of `width` units with the activation, then a linear
@@ -72,6 +73,10 @@ pub struct NetworkSpec {
     pub init: Init,
     /// Optional spectral normalisation.
     pub spectral_norm: Option<SpectralNorm>,
+    /// Output dimension p; `None` is d, a velocity field. A scalar function of the state (a
+    /// learned speed, say) is `Some(1)` evaluated at a fixed t.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub output_dim: Option<usize>,
 }
 
 impl NetworkSpec {
@@ -92,7 +97,13 @@ impl NetworkSpec {
             seed: 0,
             init: Init::Default,
             spectral_norm: None,
+            output_dim: None,
         }
+    }
+
+    /// The output dimension p (d unless [`NetworkSpec::output_dim`] says otherwise).
+    pub fn outputs(&self) -> usize {
+        self.output_dim.unwrap_or(self.input_dim)
     }
 }
 
@@ -149,8 +160,11 @@ pub(super) enum Layer {
 
 pub(super) fn layout(spec: &NetworkSpec) -> Result<(Vec<Tensor>, Vec<Layer>), NetworkError> {
     let d = spec.input_dim;
-    if d == 0 {
-        return Err(NetworkError::InvalidSpec("input_dim must be ≥ 1".into()));
+    let p = spec.outputs();
+    if d == 0 || p == 0 {
+        return Err(NetworkError::InvalidSpec(
+            "input_dim and output_dim must be ≥ 1".into(),
+        ));
     }
     if let Some(sn) = spec.spectral_norm
         && (!(sn.coefficient > 0.0 && sn.coefficient.is_finite()) || sn.iterations == 0)
@@ -183,7 +197,7 @@ pub(super) fn layout(spec: &NetworkSpec) -> Result<(Vec<Tensor>, Vec<Layer>), Ne
                 layers.push(Layer::Dense { w, b, act: true });
                 fan_in = width;
             }
-            let (w, b) = (add(width, d), add(1, d));
+            let (w, b) = (add(width, p), add(1, p));
             layers.push(Layer::Dense { w, b, act: false });
         }
         Architecture::ResNet { blocks, width } | Architecture::ResNetLn { blocks, width } => {
@@ -205,7 +219,7 @@ pub(super) fn layout(spec: &NetworkSpec) -> Result<(Vec<Tensor>, Vec<Layer>), Ne
                     layers.push(Layer::Residual { w, b });
                 }
             }
-            let (w, b) = (add(width, d), add(1, d));
+            let (w, b) = (add(width, p), add(1, p));
             layers.push(Layer::Dense { w, b, act: false });
         }
     }
