@@ -215,3 +215,23 @@ def test_batch_queries_release_the_gil(sshape_model):
     still_running = worker.is_alive()
     worker.join()
     assert still_running, "the main thread could not run while velocity() computed"
+
+
+def test_a_learned_speed_fits_round_trips_and_keeps_the_lyapunov_decrease(sshape, tmp_path):
+    args = (sshape.positions, sshape.velocities)
+    kw = dict(dt=sshape.dt, iterations=20, eval_every=10, layers=1, width=8, progress=False)
+    m = odemorph.DiffeoDS.fit(*args, speed_layers=1, speed_width=4, **kw)
+    path = tmp_path / "speed.json"
+    m.save(path)
+    assert '"speed"' in path.read_text()
+    loaded = odemorph.DiffeoDS.load(path)
+    xs = np.linspace(-0.45, 0.45, 40).reshape(20, 2)
+    assert np.array_equal(loaded.velocity(xs), m.velocity(xs))
+    assert np.array_equal(m.velocity(m.target), [0.0, 0.0])
+    # V decreases along rollouts from random starts (the speed changes the pace, not the paths).
+    starts = np.random.default_rng(2).uniform(-0.5, 0.5, size=(4, 2))
+    for path in m.rollout(starts, 0.01, 800):
+        v = m.lyapunov(path[::50])
+        assert np.all(np.diff(v) < 0), v
+    with pytest.raises(ValueError, match="trajectory_weight"):
+        odemorph.DiffeoDS.fit(*args, speed_layers=1, trajectory_weight=1.0, **kw)

@@ -54,7 +54,7 @@ pub struct CheckArgs {
     far_starts: usize,
     /// How f is computed: variational, tangent, backward-jacobian.
     #[arg(long, default_value = "tangent")]
-    mode: String,
+    mode: JacobianMode,
     /// Seed of the starts.
     #[arg(long, default_value_t = 0)]
     seed: u64,
@@ -179,7 +179,7 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     if args.starts == 0 || args.max_steps == 0 {
         bail!("--starts and --max-steps must be at least 1");
     }
-    let mode: JacobianMode = args.mode.parse()?;
+    let mode = args.mode;
     if mode == JacobianMode::Autograd {
         bail!(
             "--mode autograd has no batched rollout; use variational, tangent or backward-jacobian"

@@ -23,7 +23,7 @@ pub struct FieldArgs {
     x: Vec<f64>,
     /// How the push-forward is computed: variational, tangent, backward-jacobian, autograd.
     #[arg(long, default_value = "tangent")]
-    mode: String,
+    mode: JacobianMode,
 }
 
 #[derive(Serialize)]
@@ -36,7 +36,7 @@ struct FieldOut<'a> {
 
 /// Runs `odemorph field`.
 pub fn run(args: &FieldArgs) -> Result<()> {
-    let mode: JacobianMode = args.mode.parse()?;
+    let mode = args.mode;
     let model = SavedModel::load(&args.model)?;
     let f = model
         .ds

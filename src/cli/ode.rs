@@ -22,7 +22,7 @@ pub struct OdeArgs {
     /// alias rk4-38), rk4-classic (the classic RK4), adaptive-heun, fehlberg2, bosh3, dopri5,
     /// dopri8.
     #[arg(long)]
-    method: String,
+    method: Method,
     /// Problem: linear, exponential, arenstorf, lorenz, vanderpol, brusselator, kepler.
     #[arg(long)]
     problem: String,
@@ -80,7 +80,7 @@ pub fn run(args: &OdeArgs) -> Result<()> {
 }
 
 fn solve(args: &OdeArgs) -> Result<OdeReport> {
-    let method: Method = args.method.parse()?;
+    let method = args.method;
     let problem = Problem::by_name(&args.problem)?;
     let t_end = args.t_end.unwrap_or(problem.t1);
     if !t_end.is_finite() {
