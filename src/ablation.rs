@@ -38,6 +38,7 @@ pub fn random_net(arch: Architecture, seed: u64) -> Result<Network> {
         init: Init::Default,
         spectral_norm: None,
         output_dim: None,
+        time_input: true,
     })?)
 }
 

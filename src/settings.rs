@@ -589,6 +589,7 @@ impl TrainSettings {
             },
             spectral_norm: None,
             output_dim: None,
+            time_input: true,
         };
         let net = Network::new(spec).context("building the network")?;
         let integration = Integration::Fixed {

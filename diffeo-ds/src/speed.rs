@@ -1,6 +1,6 @@
 //! The optional learned speed: f(x) = s(x) J_1(y) f0(y) with s(x) = exp(σ(x)) > 0.
 //!
-//! σ is a [`Network`] with one output, fed `[x, 0]` (it does not depend on the flow time). A
+//! σ is a [`Network`] with one output and no time input (a function of the state alone). A
 //! positive scalar factor changes how fast the system moves along its paths but not the
 //! paths, the equilibrium or the Lyapunov function: f(x*) = 0 still (y* makes f0 vanish), and
 //! V̇ = −2 s(x) ‖K (y − y*)‖² < 0 away from x*, whatever σ's parameters are. The output layer
@@ -10,7 +10,7 @@ use neural_field::{Activation, Init, Matrix, Network, NetworkSpec, Tape, Workspa
 
 use crate::DsError;
 
-/// The time the speed network is evaluated at (its time input is constant).
+/// The `t` passed to the speed network's evaluations (ignored: it has no time input).
 const SPEED_TIME: f64 = 0.0;
 
 /// A speed network σ: ℝᵈ → ℝ, an MLP of `hidden_layers` × `width` with a zero output layer
@@ -35,6 +35,7 @@ pub fn speed_network(
         seed,
         init: Init::ZeroField,
         output_dim: Some(1),
+        time_input: false,
         ..NetworkSpec::mlp(dim, hidden_layers, width, activation)
     };
     Network::new(spec).map_err(|e| DsError::InvalidConfig(format!("speed network: {e}")))
@@ -42,11 +43,17 @@ pub fn speed_network(
 
 /// Checks that `net` maps ℝᵈ to ℝ.
 pub(crate) fn check_speed_network(net: &Network, dim: usize) -> Result<(), DsError> {
-    if net.dim() != dim || net.output_dim() != 1 {
+    if net.dim() != dim || net.output_dim() != 1 || net.spec().time_input {
         return Err(DsError::InvalidConfig(format!(
-            "a speed network maps ℝ^{dim} to ℝ; this one maps ℝ^{} to ℝ^{}",
+            "a speed network maps ℝ^{dim} to ℝ without a time input; this one maps ℝ^{} to \
+             ℝ^{}{}",
             net.dim(),
-            net.output_dim()
+            net.output_dim(),
+            if net.spec().time_input {
+                " with one"
+            } else {
+                ""
+            }
         )));
     }
     Ok(())

@@ -17,6 +17,7 @@ pub fn mlp(d: usize, layers: usize, width: usize, seed: u64) -> Network {
         init: Init::Default,
         spectral_norm: None,
         output_dim: None,
+        time_input: true,
     })
     .unwrap()
 }

@@ -26,6 +26,7 @@ fn check_flow(architecture: Architecture, seed: u64, pinned: bool, speed: bool) 
         init: Init::Default,
         spectral_norm: None,
         output_dim: None,
+        time_input: true,
     })
     .unwrap();
     let target = vec![0.1, -0.1];

@@ -38,6 +38,7 @@ proptest! {
             init: Init::Default,
             spectral_norm: None,
             output_dim: None,
+            time_input: true,
         }).unwrap();
         let flow = Flow::new(net, rk4(20)).unwrap();
         let (e1, e2) = round_trips(&flow, &x, &mut flow.workspace());

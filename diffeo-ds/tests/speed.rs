@@ -9,7 +9,7 @@ use proptest::prelude::*;
 use crate::common::{dist, mlp, rk4};
 
 /// A system with a random field (pinned or not), K = diag(1.3, 0.7), and a speed network whose
-/// parameters are `sigma_params` (73 of them: 2 × 6 tanh).
+/// parameters are `sigma_params` (67 of them: 2 × 6 tanh).
 fn system(seed: u64, pinned: bool, target: &[f64], sigma_params: &[f64]) -> (DiffeoDs, DiffeoDs) {
     let net = mlp(2, 2, 12, seed);
     let flow = if pinned {
@@ -32,7 +32,7 @@ proptest! {
         seed in 0u64..10_000,
         pinned in any::<bool>(),
         target in proptest::collection::vec(-0.5f64..0.5, 2),
-        sigma_params in proptest::collection::vec(-1.5f64..1.5, 73),
+        sigma_params in proptest::collection::vec(-1.5f64..1.5, 67),
         x in proptest::collection::vec(-0.9f64..0.9, 2),
     ) {
         prop_assume!(dist(&x, &target) > 0.05);

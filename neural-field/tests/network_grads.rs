@@ -16,6 +16,7 @@ pub fn specs() -> Vec<NetworkSpec> {
         init: Init::Default,
         spectral_norm: None,
         output_dim: None,
+        time_input: true,
     };
     vec![
         base(

@@ -323,31 +323,50 @@ fn paper_architectures_have_the_expected_parameter_counts_and_evaluate() {
     }
 }
 
-/// A network with p ≠ d outputs: every tape-free path agrees with the tape, and the p × d
-/// Jacobian equals central differences of the output.
+/// A network with p ≠ d outputs, with and without the time input: every tape-free path agrees
+/// with the tape, and the p × d Jacobian equals central differences of the output.
 #[test]
 fn a_network_with_its_own_output_dimension_agrees_on_every_path() {
-    for arch in [
-        Architecture::Mlp {
-            hidden_layers: 2,
-            width: 7,
-        },
-        Architecture::ResNetLn {
-            blocks: 1,
-            width: 5,
-        },
-    ] {
+    let mlp = Architecture::Mlp {
+        hidden_layers: 2,
+        width: 7,
+    };
+    let resnet = Architecture::ResNetLn {
+        blocks: 1,
+        width: 5,
+    };
+    for (arch, time_input) in [(mlp, true), (resnet, true), (mlp, false), (resnet, false)] {
         let (d, p) = (2, 3);
         let net = Network::new(NetworkSpec {
             architecture: arch,
             output_dim: Some(p),
+            time_input,
             ..NetworkSpec::mlp(d, 1, 1, Activation::Tanh)
         })
         .unwrap();
         assert_eq!(net.output_dim(), p);
+        let with_time = Network::new(NetworkSpec {
+            time_input: true,
+            ..*net.spec()
+        })
+        .unwrap();
+        let width = match arch {
+            Architecture::Mlp { width, .. } | Architecture::ResNetLn { width, .. } => width,
+            Architecture::ResNet { width, .. } => width,
+        };
+        // Without the time input the first weight lacks its time row.
+        let missing = if time_input { 0 } else { width };
+        assert_eq!(net.num_params() + missing, with_time.num_params());
         let mut g = rng(71);
         let b = 4;
         let x = random_matrix(&mut g, b, d, -1.0, 1.0);
+        if !time_input {
+            let mut ws = Workspace::new(&net);
+            let (mut early, mut late) = (vec![0.0; p], vec![0.0; p]);
+            net.eval(x.row(0), 0.1, &mut early, &mut ws);
+            net.eval(x.row(0), 0.9, &mut late, &mut ws);
+            assert_eq!(early, late, "no time input, no dependence on t");
+        }
         let tan = random_matrix(&mut g, b, d, -1.0, 1.0);
         let t = 0.3;
         let mut tape = Tape::new();

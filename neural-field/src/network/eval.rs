@@ -220,7 +220,8 @@ impl Network {
     ) {
         let d = self.spec.input_dim;
         let m = (1 + k) * b;
-        ws.reserve(m * self.max_width.max(d + 1));
+        let mut width = self.spec.input_width();
+        ws.reserve(m * self.max_width.max(width));
         let Workspace {
             cur,
             next,
@@ -228,12 +229,13 @@ impl Network {
             stats,
             derivs,
         } = ws;
-        let mut width = d + 1;
         for blk in 0..=k {
             for row in 0..b {
                 let r = &mut cur[(blk * b + row) * width..(blk * b + row + 1) * width];
                 fill(blk, row, r);
-                r[d] = if blk == 0 { t } else { 0.0 };
+                if self.spec.time_input {
+                    r[d] = if blk == 0 { t } else { 0.0 };
+                }
             }
         }
         let act = self.spec.activation;

@@ -75,13 +75,21 @@ impl Network {
             );
         }
         let k = tangents.len();
-        let tcol = tape.constant(Matrix::filled(b, 1, t));
-        let mut s = tape.stack_cols(&[x, tcol]);
+        let time = self.spec.time_input;
+        let mut s = if time {
+            let tcol = tape.constant(Matrix::filled(b, 1, t));
+            tape.stack_cols(&[x, tcol])
+        } else {
+            x
+        };
         if k > 0 {
-            let zcol = tape.constant(Matrix::zeros(b, 1));
+            let zcol = time.then(|| tape.constant(Matrix::zeros(b, 1)));
             let mut blocks = vec![s];
             for tv in tangents {
-                blocks.push(tape.stack_cols(&[*tv, zcol]));
+                blocks.push(match zcol {
+                    Some(z) => tape.stack_cols(&[*tv, z]),
+                    None => *tv,
+                });
             }
             s = tape.stack_rows(&blocks);
         }

@@ -8,8 +8,8 @@ use crate::activation::Activation;
 /// The ε inside layer normalisation's √(σ² + ε).
 pub const LAYER_NORM_EPS: f64 = 1e-5;
 
-/// Network shape. Every variant maps the input row `[x, t]` (d + 1 entries) to ℝᵈ (or to
-/// ℝᵖ with [`NetworkSpec::output_dim`]).
+/// Network shape. Every variant maps the input row `[x, t]` (d + 1 entries; `[x]` without
+/// [`NetworkSpec::time_input`]) to ℝᵈ (or to ℝᵖ with [`NetworkSpec::output_dim`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Architecture {
     /// FC-n: `hidden_layers` dense layers of `width` units with the activation, then a linear
@@ -77,6 +77,18 @@ pub struct NetworkSpec {
     /// learned speed, say) is `Some(1)` evaluated at a fixed t.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub output_dim: Option<usize>,
+    /// Whether the input row carries the time, `[x, t]` (true: a time-dependent field), or
+    /// is `[x]` alone (a function of the state; the `t` of the evaluation calls is ignored).
+    #[serde(default = "yes", skip_serializing_if = "is_true")]
+    pub time_input: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 impl NetworkSpec {
@@ -98,12 +110,18 @@ impl NetworkSpec {
             init: Init::Default,
             spectral_norm: None,
             output_dim: None,
+            time_input: true,
         }
     }
 
     /// The output dimension p (d unless [`NetworkSpec::output_dim`] says otherwise).
     pub fn outputs(&self) -> usize {
         self.output_dim.unwrap_or(self.input_dim)
+    }
+
+    /// The width of the input row: d + 1 with the time column, d without.
+    pub fn input_width(&self) -> usize {
+        self.input_dim + usize::from(self.time_input)
     }
 }
 
@@ -191,7 +209,7 @@ pub(super) fn layout(spec: &NetworkSpec) -> Result<(Vec<Tensor>, Vec<Layer>), Ne
                     "MLP needs hidden_layers ≥ 1 and width ≥ 1".into(),
                 ));
             }
-            let mut fan_in = d + 1;
+            let mut fan_in = spec.input_width();
             for _ in 0..hidden_layers {
                 let (w, b) = (add(fan_in, width), add(1, width));
                 layers.push(Layer::Dense { w, b, act: true });
@@ -207,7 +225,7 @@ pub(super) fn layout(spec: &NetworkSpec) -> Result<(Vec<Tensor>, Vec<Layer>), Ne
                     "ResNet needs blocks ≥ 1 and width ≥ 1 (≥ 2 with layer norm)".into(),
                 ));
             }
-            let (w, b) = (add(d + 1, width), add(1, width));
+            let (w, b) = (add(spec.input_width(), width), add(1, width));
             layers.push(Layer::Dense { w, b, act: false });
             for _ in 0..blocks {
                 if ln {
