@@ -510,7 +510,8 @@ pub fn run_method(
             let (model, report) =
                 baselines::fit_sdsef(&demos, 2, &bench.goal, &config).context("training SDS-EF")?;
             let fit_seconds = fitted();
-            nonfinite_at = report.stopped_nonfinite.then_some(report.losses.len());
+            nonfinite_at =
+                (report.termination == TerminationReason::NonFinite).then_some(report.losses.len());
             let repros = eval
                 .demos
                 .iter()

@@ -364,8 +364,8 @@ pub struct TrainingSummary {
     pub final_loss: f64,
     /// Adam steps run.
     pub iterations_run: usize,
-    /// Whether training stopped early (Ctrl-C).
-    pub stopped_early: bool,
+    /// Why training stopped (`interrupted` after Ctrl-C).
+    pub termination: TerminationReason,
     /// Wall-clock seconds.
     pub seconds: f64,
     /// (Adam step, monitored criterion) at every evaluation.
@@ -379,7 +379,7 @@ impl From<&TrainReport> for TrainingSummary {
             initial_loss: r.initial_loss,
             final_loss: r.final_train_loss,
             iterations_run: r.iterations_run,
-            stopped_early: r.stopped_early,
+            termination: r.termination,
             seconds: r.seconds,
             history: r.history.clone(),
         }

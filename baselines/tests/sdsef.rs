@@ -4,6 +4,7 @@ use baselines::{
     BaselineError, Demonstration, MotionModel, SdsEf, SdsEfConfig, TrainingData, fit_sdsef,
 };
 use lasa_data::Shape;
+use neural_field::trainer::TerminationReason;
 use proptest::prelude::*;
 
 use crate::common::{FlatShape, Stream};
@@ -309,7 +310,7 @@ fn a_wall_clock_budget_stops_training_once_it_has_run_out() {
         ..small_config()
     };
     let (_, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg).unwrap();
-    assert!(report.stopped_budget && !report.stopped_early);
+    assert_eq!(report.termination, TerminationReason::Budget);
     // The budget has run out by the time the initial loss is known: no step is taken.
     assert_eq!(report.losses.len(), 1, "{:?}", report.losses);
     let bad = SdsEfConfig {

@@ -9,6 +9,7 @@ pub mod matrix;
 pub mod network;
 pub mod optim;
 pub mod tape;
+pub mod trainer;
 
 pub use activation::{Activation, UnknownActivation};
 pub use few_rows::on_worker;

@@ -5,4 +5,5 @@ mod network_grads;
 mod ops_grad;
 mod paths;
 mod safety;
+mod trainer;
 mod training;

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use diffeo_ds::{DiffeoDs, JacobianMode};
+use diffeo_ds::{DiffeoDs, JacobianMode, TerminationReason};
 use odemorph::pipeline::{self, Evaluation, ShapeSet, TrainingSummary};
 use odemorph::plot::{self, FieldFigure};
 use odemorph::progress::{self, Bar};
@@ -64,7 +64,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let trained = pipeline::train_shape(&set, &settings, |p| bar.observe(p));
     bar.finish();
     let trained = trained?;
-    if trained.report.stopped_early && progress::interrupted() {
+    if trained.report.termination == TerminationReason::Interrupted {
         eprintln!(
             "interrupted after {} iterations; saving the best model so far",
             trained.report.iterations_run

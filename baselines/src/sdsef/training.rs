@@ -1,6 +1,12 @@
 //! SDS-EF's training: the data, the loss and its gradient on the tape, and the Adam loop.
 
-use neural_field::{Activation, Adam, AdamConfig, Matrix, Tape, Var, clip_grad_norm};
+use std::ops::ControlFlow;
+
+use neural_field::trainer::{
+    self, NonFinite, Objective, Score, Selection, TerminationReason, TrainError, TrainerConfig,
+    WeightDecay,
+};
+use neural_field::{Activation, LrSchedule, Matrix, Tape, Var};
 use serde::{Deserialize, Serialize};
 
 use super::{SdsEf, SdsEfConfig, speed_layers};
@@ -53,18 +59,15 @@ impl TrainingData {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct FitReport {
     /// Loss before each epoch's step, and after the last step: `losses[0]` is the initial loss
-    /// and a run without early stop has `epochs + 1` entries.
+    /// and a run that completes has `epochs + 1` entries.
     pub losses: Vec<f64>,
     /// The lowest loss seen (the kept parameters' loss).
     pub best_loss: f64,
     /// The epoch whose parameters were kept.
     pub best_epoch: usize,
-    /// Whether training stopped on the patience rule before `epochs`.
-    pub stopped_early: bool,
-    /// Whether training stopped because a loss or gradient was not finite.
-    pub stopped_nonfinite: bool,
-    /// Whether training stopped because the wall-clock budget ran out.
-    pub stopped_budget: bool,
+    /// Why training stopped: `Iterations` when every epoch ran, `Patience`, `Budget`, or
+    /// `NonFinite` (a non-finite loss, gradient or update, as the release stops).
+    pub termination: TerminationReason,
 }
 
 impl SdsEf {
@@ -267,79 +270,79 @@ impl SdsEf {
 
     /// Trains on `data` with Adam (see the module docs); keeps the parameters of the lowest loss.
     ///
+    /// The loop is `neural_field::trainer::train` configured with the release's semantics:
+    /// full batch, the loss of every epoch as the criterion (patience in epochs), L2 weight
+    /// decay in the gradient before clipping, and a non-finite step ends training.
+    ///
     /// # Errors
     /// [`BaselineError::InvalidArgument`] for data of the wrong dimension or empty data;
     /// [`BaselineError::Numerical`] if the initial loss is not finite. Later non-finite losses
-    /// stop training (reported in [`FitReport::stopped_nonfinite`]).
+    /// stop training (reported as [`TerminationReason::NonFinite`]).
     pub fn train(&mut self, data: &TrainingData) -> Result<FitReport, BaselineError> {
         if data.is_empty() {
             return Err(BaselineError::InvalidArgument("no training samples".into()));
         }
         let c = self.config;
-        let mut adam = Adam::new(AdamConfig {
-            lr: c.lr,
-            weight_decay: 0.0,
-            ..AdamConfig::default()
-        });
-        let mut report = FitReport {
-            losses: Vec::new(),
-            best_loss: f64::INFINITY,
-            best_epoch: 0,
-            stopped_early: false,
-            stopped_nonfinite: false,
-            stopped_budget: false,
+        let config = TrainerConfig {
+            iterations: c.epochs,
+            learning_rate: c.lr,
+            schedule: LrSchedule::Constant,
+            grad_clip: Some(c.grad_clip),
+            weight_decay: WeightDecay::L2(c.weight_decay),
+            selection: Selection::StepLoss,
+            patience: Some(c.patience),
+            non_finite: NonFinite::Stop,
+            budget_seconds: c.budget_seconds,
         };
-        let started = std::time::Instant::now();
-        let mut best = self.params.clone();
-        let mut params = self.params.clone();
-        for epoch in 0..=c.epochs {
-            let step = self.loss_and_gradient(data);
-            let (loss, mut grad) = match step {
-                Ok(v) if v.0.is_finite() && v.1.iter().all(|g| g.is_finite()) => v,
-                Ok(_) | Err(BaselineError::Tape(_)) | Err(BaselineError::Numerical(_))
-                    if epoch > 0 =>
-                {
-                    report.stopped_nonfinite = true;
-                    break;
+        let mut problem = SdsEfObjective { model: self, data };
+        let report =
+            trainer::train(&mut problem, &config, |_| ControlFlow::Continue(())).map_err(|e| {
+                match e {
+                    TrainError::Objective(e) => e,
+                    TrainError::NonFiniteStart => {
+                        BaselineError::Numerical("initial loss or gradient is not finite".into())
+                    }
+                    TrainError::Diverged { .. } => unreachable!("the stop policy never rolls back"),
                 }
-                Ok(_) => {
-                    return Err(BaselineError::Numerical(
-                        "initial loss or gradient is not finite".into(),
-                    ));
-                }
-                Err(e) => return Err(e),
-            };
-            report.losses.push(loss);
-            if loss < report.best_loss {
-                report.best_loss = loss;
-                report.best_epoch = epoch;
-                best.copy_from_slice(&params);
-            } else if epoch - report.best_epoch >= c.patience {
-                report.stopped_early = true;
-                break;
-            }
-            if epoch == c.epochs {
-                break;
-            }
-            if c.budget_seconds
-                .is_some_and(|b| started.elapsed().as_secs_f64() >= b)
-            {
-                report.stopped_budget = true;
-                break;
-            }
-            grad.iter_mut()
-                .zip(&params)
-                .for_each(|(g, p)| *g += c.weight_decay * p);
-            clip_grad_norm(&mut grad, c.grad_clip);
-            adam.step(&mut params, &grad);
-            if params.iter().any(|p| !p.is_finite()) {
-                report.stopped_nonfinite = true;
-                break;
-            }
-            self.set_params(&params)?;
+            })?;
+        Ok(FitReport {
+            losses: report.history.iter().map(|&(_, l)| l).collect(),
+            best_loss: report.best.criterion,
+            best_epoch: report.best_iteration,
+            termination: report.termination,
+        })
+    }
+}
+
+/// SDS-EF and its training data as a `neural_field::trainer::Objective`.
+struct SdsEfObjective<'a> {
+    model: &'a mut SdsEf,
+    data: &'a TrainingData,
+}
+
+impl Objective for SdsEfObjective<'_> {
+    type Error = BaselineError;
+
+    fn params(&self) -> Vec<f64> {
+        self.model.params.clone()
+    }
+
+    fn update(&mut self, params: &[f64]) -> Result<(), BaselineError> {
+        self.model.set_params(params)
+    }
+
+    fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, BaselineError> {
+        match self.model.loss_and_gradient(self.data) {
+            Ok(v) if v.0.is_finite() && v.1.iter().all(|g| g.is_finite()) => Ok(Some(v)),
+            Ok(_) => Ok(None),
+            // A failed factorisation after the start is the release's non-finite loss.
+            Err(BaselineError::Tape(_) | BaselineError::Numerical(_)) if step > 0 => Ok(None),
+            Err(e) => Err(e),
         }
-        self.set_params(&best)?;
-        Ok(report)
+    }
+
+    fn criterion(&mut self) -> Result<Score, BaselineError> {
+        unreachable!("SDS-EF selects by the loss of every step")
     }
 }
 

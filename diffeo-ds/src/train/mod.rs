@@ -11,21 +11,23 @@
 //! An optional trajectory term ([`crate::trajectory_loss`], `TrainConfig::trajectory`) adds the
 //! squared error of the system's closed-form solution from each demonstration's start.
 //!
-//! The split follows argmin's: the *problem* is [`loss_and_gradient`], the *solver* is
-//! `neural_field::Adam`, and [`train`] is the loop, with an observer callback for progress and
-//! stopping.
+//! The split follows argmin's: the *problem* is [`loss_and_gradient`] (behind a
+//! `neural_field::trainer::Objective`), the *solver* is `neural_field::Adam`, and the loop is
+//! the workspace's one trainer, `neural_field::trainer::train`, which SDS-EF shares.
 
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::trajectory::TrajectoryLoss;
 use crate::{DsError, RolloutConfig};
 pub use neural_field::LrSchedule;
-use neural_field::{Adam, AdamConfig, clip_grad_norm};
+use neural_field::trainer::{
+    self, NonFinite, Objective, Score, Selection, TrainError, TrainerConfig, WeightDecay,
+};
+pub use neural_field::trainer::{Progress, TerminationReason};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use std::ops::ControlFlow;
-use std::time::{Duration, Instant};
 
 mod data;
 mod objective;
@@ -238,38 +240,6 @@ pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError>
     Ok(total / data.demos().len() as f64)
 }
 
-/// What the observer sees after every iteration.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Progress {
-    /// Iterations done (1-based).
-    pub iteration: usize,
-    /// Total iterations planned.
-    pub iterations: usize,
-    /// Minibatch loss of this step.
-    pub loss: f64,
-    /// Best monitored loss so far.
-    pub best_loss: f64,
-    /// Learning rate used.
-    pub learning_rate: f64,
-    /// Time since training started.
-    pub elapsed: Duration,
-}
-
-/// Why [`train`] stopped.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum TerminationReason {
-    /// All planned iterations ran.
-    #[default]
-    Iterations,
-    /// The wall-clock budget ran out.
-    Budget,
-    /// The monitored criterion stopped improving.
-    Patience,
-    /// The observer asked to stop.
-    Interrupted,
-}
-
 /// What [`train`] did.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainReport {
@@ -285,8 +255,6 @@ pub struct TrainReport {
     pub iterations_run: usize,
     /// Steps rolled back for non-finite loss or gradient.
     pub rollbacks: usize,
-    /// True if stopped by patience, the budget or the observer before `iterations`.
-    pub stopped_early: bool,
     /// Why training stopped.
     #[serde(default)]
     pub termination: TerminationReason,
@@ -303,8 +271,11 @@ pub struct TrainReport {
 /// Trains `ds` in place on `data` (and monitors `validation` if given), leaving it with the
 /// best parameters seen and a refreshed y*.
 ///
-/// `observer` is called after every iteration; returning `ControlFlow::Break(())` stops
-/// training after that step (the best parameters are still restored).
+/// The loop is `neural_field::trainer::train` with the criterion of [`Monitor`] evaluated
+/// every `eval_every` steps, decoupled weight decay, and rollback with learning-rate halving
+/// on a non-finite step. `observer` is called after every iteration; returning
+/// `ControlFlow::Break(())` stops training after that step (the best parameters are still
+/// restored).
 ///
 /// # Errors
 /// Invalid config, dimension mismatch, adaptive integration, or [`DsError::Diverged`] when
@@ -314,15 +285,13 @@ pub fn train(
     data: &TrainingData,
     validation: Option<&TrainingData>,
     config: &TrainConfig,
-    mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainReport, DsError> {
     config.validate()?;
     check_dim(ds, data)?;
     if let Some(v) = validation {
         check_dim(ds, v)?;
     }
-    let start = Instant::now();
-    let mode = JacobianMode::Tangent;
     // The fixed subsets the loss monitor evaluates (evenly spaced, offset 0).
     let subset = |set: &TrainingData| match config.monitor {
         Monitor::Loss {
@@ -330,179 +299,153 @@ pub fn train(
         } => set.subset(&set.stratified_rows(k, |_| 0)),
         _ => set.clone(),
     };
-    let train_subset = subset(data);
-    let val_subset = validation.map(subset);
-    let monitored = |ds: &DiffeoDs| -> Result<(f64, f64), DsError> {
-        let train_loss = loss(ds, &train_subset, mode)?;
-        let mon = match (config.monitor, &val_subset) {
-            (Monitor::Rollout, _) => rollout_error(ds, validation.unwrap_or(data))?,
-            (_, Some(v)) => loss(ds, v, mode)?,
-            (_, None) => train_loss,
-        };
-        Ok((train_loss, mon))
+    let mut problem = DsObjective {
+        train_subset: subset(data),
+        val_subset: validation.map(subset),
+        ds,
+        data,
+        validation,
+        config,
+        rng: ChaCha8Rng::seed_from_u64(config.seed),
+        order: (0..data.len()).collect(),
+        cursor: data.len(), // forces a shuffle on the first minibatch
     };
-    let (initial_loss, initial_mon) = monitored(ds)?;
-    let mut best_params = ds.params();
-    let mut best_loss = initial_mon;
-    let mut best_train = initial_loss;
-    let mut best_iteration = 0;
-    let mut history = vec![(0, initial_mon)];
-    let mut evals_since_best = 0;
+    let trainer_config = TrainerConfig {
+        iterations: config.iterations,
+        learning_rate: config.learning_rate,
+        schedule: config.schedule,
+        grad_clip: config.grad_clip,
+        weight_decay: WeightDecay::Decoupled(config.weight_decay),
+        selection: Selection::Every(config.eval_every),
+        patience: config.patience,
+        non_finite: NonFinite::Rollback {
+            max_retries: config.max_retries,
+        },
+        budget_seconds: config.budget_seconds,
+    };
+    let report = match trainer::train(&mut problem, &trainer_config, observer) {
+        Ok(r) => r,
+        Err(TrainError::Objective(e)) => return Err(e),
+        Err(TrainError::Diverged {
+            iteration,
+            retries,
+            learning_rate,
+        }) => {
+            return Err(DsError::Diverged {
+                iteration,
+                retries,
+                learning_rate,
+            });
+        }
+        Err(TrainError::NonFiniteStart) => {
+            unreachable!("the rollback policy never stops on a non-finite step")
+        }
+    };
+    let initial = report.initial.expect("Selection::Every scores the start");
+    Ok(TrainReport {
+        initial_loss: initial.loss,
+        best_loss: report.best.criterion,
+        final_train_loss: report.best.loss,
+        best_iteration: report.best_iteration,
+        iterations_run: report.iterations_run,
+        rollbacks: report.rollbacks,
+        termination: report.termination,
+        history: report.history,
+        restarts: 0,
+        seconds: report.seconds,
+    })
+}
 
-    let mut adam = Adam::new(AdamConfig {
-        lr: config.learning_rate,
-        weight_decay: config.weight_decay,
-        ..AdamConfig::default()
-    });
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let n = data.len();
-    let mut order: Vec<usize> = (0..n).collect();
-    let mut cursor = n; // forces a shuffle on the first minibatch
-    let mut backoff = 1.0;
-    let mut retries = 0;
-    let mut rollbacks = 0;
-    let mut last_good = best_params.clone();
-    let mut iterations_run = 0;
-    let mut stop = None;
+/// The diffeomorphic system and its data as a `neural_field::trainer::Objective`.
+struct DsObjective<'a> {
+    ds: &'a mut DiffeoDs,
+    data: &'a TrainingData,
+    validation: Option<&'a TrainingData>,
+    config: &'a TrainConfig,
+    /// The fixed subsets of the loss monitor.
+    train_subset: TrainingData,
+    val_subset: Option<TrainingData>,
+    /// The minibatch draws.
+    rng: ChaCha8Rng,
+    order: Vec<usize>,
+    cursor: usize,
+}
 
-    for it in 0..config.iterations {
+impl Objective for DsObjective<'_> {
+    type Error = DsError;
+
+    fn params(&self) -> Vec<f64> {
+        self.ds.params()
+    }
+
+    fn update(&mut self, params: &[f64]) -> Result<(), DsError> {
+        self.ds.set_params(params);
+        let net = self.ds.flow_mut().field_mut();
+        if net.spec().spectral_norm.is_some() {
+            // One power-iteration round per step, as spectral normalisation prescribes.
+            net.update_spectral_norm();
+        }
+        Ok(())
+    }
+
+    fn restore(&mut self, params: &[f64]) -> Result<(), DsError> {
+        self.ds.set_params(params);
+        self.ds.refresh_latent_target()
+    }
+
+    fn loss_and_gradient(&mut self, _step: usize) -> Result<Option<(f64, Vec<f64>)>, DsError> {
+        let (data, config) = (self.data, self.config);
+        let n = data.len();
         let rows: Vec<usize> = match config.minibatch {
-            Minibatch::Full => order.clone(),
+            Minibatch::Full => self.order.clone(),
             Minibatch::Shuffled { size } => {
                 let size = size.min(n);
-                if cursor + size > n {
-                    order.shuffle(&mut rng);
-                    cursor = 0;
+                if self.cursor + size > n {
+                    self.order.shuffle(&mut self.rng);
+                    self.cursor = 0;
                 }
-                cursor += size;
-                order[cursor - size..cursor].to_vec()
+                self.cursor += size;
+                self.order[self.cursor - size..self.cursor].to_vec()
             }
             Minibatch::Stratified { per_demo } => {
-                data.stratified_rows(per_demo, |stride| rng.random_range(0..stride))
+                data.stratified_rows(per_demo, |stride| self.rng.random_range(0..stride))
             }
         };
         let (xs, vs) = data.gather(&rows);
-        let trajectory_rows = config
-            .trajectory
-            .map(|t| data.stratified_rows(t.points_per_demo, |stride| rng.random_range(0..stride)));
-        let lr = config.learning_rate * config.schedule.factor(it, config.iterations) * backoff;
-        let step = objective(ds, data, &xs, &vs, trajectory_rows.as_deref(), config).and_then(
-            |(value, mut grad)| {
-                if let Some(c) = config.grad_clip {
-                    clip_grad_norm(&mut grad, c);
-                }
-                let mut params = ds.params();
-                adam.config.lr = lr;
-                adam.step(&mut params, &grad);
-                if params.iter().all(|p| p.is_finite()) {
-                    Ok((value, params))
-                } else {
-                    Err(DsError::NonFinite {
-                        what: "parameters after an Adam step",
-                    })
-                }
-            },
-        );
-        let value = match step {
-            Ok((value, params)) => {
-                last_good.clone_from(&params);
-                ds.set_params(&params);
-                let net = ds.flow_mut().field_mut();
-                if net.spec().spectral_norm.is_some() {
-                    // One power-iteration round per step, as spectral normalisation prescribes.
-                    net.update_spectral_norm();
-                }
-                retries = 0;
-                value
-            }
-            Err(DsError::NonFinite { .. }) => {
-                retries += 1;
-                rollbacks += 1;
-                backoff *= 0.5;
-                ds.set_params(&last_good);
-                adam.reset();
-                if retries > config.max_retries {
-                    ds.set_params(&best_params);
-                    ds.refresh_latent_target()?;
-                    return Err(DsError::Diverged {
-                        iteration: it,
-                        retries,
-                        learning_rate: lr,
-                    });
-                }
-                f64::NAN
-            }
-            Err(e) => return Err(e),
-        };
-        iterations_run = it + 1;
-        let over_budget = config
-            .budget_seconds
-            .is_some_and(|b| start.elapsed().as_secs_f64() >= b);
-        let last = it + 1 == config.iterations || over_budget;
-        if (it + 1) % config.eval_every == 0 || last {
-            ds.refresh_latent_target()?;
-            // A monitored criterion that cannot be computed (a rollout that left the finite
-            // numbers) counts as no improvement rather than ending the run.
-            match monitored(ds) {
-                Ok((train_loss, mon)) if mon.is_finite() => {
-                    history.push((it + 1, mon));
-                    if mon < best_loss {
-                        best_loss = mon;
-                        best_train = train_loss;
-                        best_iteration = it + 1;
-                        best_params = ds.params();
-                        evals_since_best = 0;
-                    } else {
-                        evals_since_best += 1;
-                    }
-                }
-                Ok(_) | Err(DsError::NonFinite { .. } | DsError::SingularJacobian { .. }) => {
-                    history.push((it + 1, f64::NAN));
-                    evals_since_best += 1;
-                }
-                Err(e) => return Err(e),
-            }
-        }
-        let progress = Progress {
-            iteration: it + 1,
-            iterations: config.iterations,
-            loss: value,
-            best_loss,
-            learning_rate: lr,
-            elapsed: start.elapsed(),
-        };
-        if observer(&progress).is_break() {
-            stop = Some(TerminationReason::Interrupted);
-            break;
-        }
-        if over_budget {
-            stop = Some(TerminationReason::Budget);
-            break;
-        }
-        if config.patience.is_some_and(|p| evals_since_best >= p) {
-            stop = Some(TerminationReason::Patience);
-            break;
+        let trajectory_rows = config.trajectory.map(|t| {
+            data.stratified_rows(t.points_per_demo, |stride| self.rng.random_range(0..stride))
+        });
+        match objective(self.ds, data, &xs, &vs, trajectory_rows.as_deref(), config) {
+            Ok(v) => Ok(Some(v)),
+            Err(DsError::NonFinite { .. }) => Ok(None),
+            Err(e) => Err(e),
         }
     }
-    ds.set_params(&best_params);
-    ds.refresh_latent_target()?;
-    let termination = match stop {
-        Some(r) if iterations_run < config.iterations => r,
-        _ => TerminationReason::Iterations,
-    };
-    Ok(TrainReport {
-        initial_loss,
-        best_loss,
-        final_train_loss: best_train,
-        best_iteration,
-        iterations_run,
-        rollbacks,
-        stopped_early: termination != TerminationReason::Iterations,
-        termination,
-        history,
-        restarts: 0,
-        seconds: start.elapsed().as_secs_f64(),
-    })
+
+    fn criterion(&mut self) -> Result<Score, DsError> {
+        let ds = &mut *self.ds;
+        ds.refresh_latent_target()?;
+        let mode = JacobianMode::Tangent;
+        let train_loss = loss(ds, &self.train_subset, mode)?;
+        let monitored = match (self.config.monitor, &self.val_subset) {
+            (Monitor::Rollout, _) => rollout_error(ds, self.validation.unwrap_or(self.data))?,
+            (_, Some(v)) => loss(ds, v, mode)?,
+            (_, None) => train_loss,
+        };
+        Ok(Score {
+            criterion: monitored,
+            loss: train_loss,
+        })
+    }
+
+    /// A monitored criterion that cannot be computed (a rollout that left the finite numbers)
+    /// counts as no improvement rather than ending the run.
+    fn recoverable(e: &DsError) -> bool {
+        matches!(
+            e,
+            DsError::NonFinite { .. } | DsError::SingularJacobian { .. }
+        )
+    }
 }
 
 #[cfg(test)]
@@ -592,7 +535,7 @@ mod tests {
         };
         let report = train(&mut ds, &data, None, &config, |_| ControlFlow::Continue(())).unwrap();
         assert_eq!(report.termination, TerminationReason::Budget);
-        assert!(report.stopped_early && report.iterations_run < 1_000_000);
+        assert!(report.iterations_run < 1_000_000);
         assert!(report.best_loss <= report.history[0].1);
     }
 }

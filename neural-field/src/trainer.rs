@@ -1,0 +1,453 @@
+//! One training loop for every model of the workspace, split as argmin splits it: the problem
+//! is an [`Objective`] (parameters, loss and gradient, a criterion), the solver is [`Adam`],
+//! and [`train`] is the loop with its policies (schedule, clipping, weight decay, keep-best,
+//! patience, what a non-finite step does, a wall-clock budget, an observer that can stop it).
+//!
+//! Each step `it` (0-based) of [`train`]:
+//! 1. the objective's loss and gradient at the current parameters θ_it;
+//! 2. with [`Selection::StepLoss`], that loss is the criterion of θ_it;
+//! 3. weight decay, clipping and the Adam update to θ_{it+1};
+//! 4. with [`Selection::Every`], the objective's criterion of θ_{it+1} every n steps and after
+//!    the last;
+//! 5. the observer, then the stops: interrupted, budget, patience.
+//!
+//! With `StepLoss` a run that completes its steps evaluates θ_N once more at the end. The kept
+//! parameters are those of the lowest criterion seen (strictly lower than the best so far).
+//!
+//! ```
+//! use neural_field::trainer::{self, Objective, Score, TrainerConfig};
+//! // Minimise (θ − 3)².
+//! struct Parabola(Vec<f64>);
+//! impl Objective for Parabola {
+//!     type Error = std::convert::Infallible;
+//!     fn params(&self) -> Vec<f64> { self.0.clone() }
+//!     fn update(&mut self, p: &[f64]) -> Result<(), Self::Error> { self.0 = p.to_vec(); Ok(()) }
+//!     fn loss_and_gradient(&mut self, _: usize) -> Result<Option<(f64, Vec<f64>)>, Self::Error> {
+//!         let r = self.0[0] - 3.0;
+//!         Ok(Some((r * r, vec![2.0 * r])))
+//!     }
+//!     fn criterion(&mut self) -> Result<Score, Self::Error> {
+//!         let r = self.0[0] - 3.0;
+//!         Ok(Score::of(r * r))
+//!     }
+//! }
+//! let config = TrainerConfig { iterations: 2000, learning_rate: 0.05, ..TrainerConfig::default() };
+//! let mut p = Parabola(vec![0.0]);
+//! let report = trainer::train(&mut p, &config, |_| std::ops::ControlFlow::Continue(())).unwrap();
+//! assert!((p.0[0] - 3.0).abs() < 1e-3 && report.best.criterion < 1e-6);
+//! ```
+
+use std::ops::ControlFlow;
+use std::time::{Duration, Instant};
+
+use serde::{Deserialize, Serialize};
+
+use crate::optim::{Adam, AdamConfig, LrSchedule, clip_grad_norm};
+
+/// What the loop needs of a model and its data.
+pub trait Objective {
+    /// The model's own error type.
+    type Error;
+
+    /// The current parameters (read once, at the start).
+    fn params(&self) -> Vec<f64>;
+
+    /// Takes the parameters of a finite Adam step.
+    ///
+    /// # Errors
+    /// The model's; it ends training.
+    fn update(&mut self, params: &[f64]) -> Result<(), Self::Error>;
+
+    /// Puts back earlier parameters (a rollback, and the best ones at the end); by default as
+    /// [`Objective::update`].
+    ///
+    /// # Errors
+    /// The model's; it ends training.
+    fn restore(&mut self, params: &[f64]) -> Result<(), Self::Error> {
+        self.update(params)
+    }
+
+    /// The loss and its gradient for step `step` at the current parameters (a minibatch may
+    /// be drawn here); `Ok(None)` when they are not finite (handled by [`NonFinite`]).
+    ///
+    /// # Errors
+    /// The model's; it ends training.
+    fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, Self::Error>;
+
+    /// The criterion of the current parameters for [`Selection::Every`] (unused with
+    /// [`Selection::StepLoss`]).
+    ///
+    /// # Errors
+    /// The model's. At the start an error ends training; later, an error for which
+    /// [`Objective::recoverable`] holds counts as no improvement.
+    fn criterion(&mut self) -> Result<Score, Self::Error>;
+
+    /// Whether a criterion error after the start only means "no improvement" (for example a
+    /// rollout that left the finite numbers). None is, by default.
+    fn recoverable(_error: &Self::Error) -> bool {
+        false
+    }
+}
+
+/// A criterion value with the training loss it came with (the same number when the criterion
+/// is the loss).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Score {
+    /// What selects the kept parameters (lower is better).
+    pub criterion: f64,
+    /// The training loss at the same parameters.
+    pub loss: f64,
+}
+
+impl Score {
+    /// A score whose criterion is the loss.
+    pub fn of(loss: f64) -> Self {
+        Self {
+            criterion: loss,
+            loss,
+        }
+    }
+}
+
+/// How weight decay enters the step.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub enum WeightDecay {
+    /// Decoupled (AdamW): θ ← θ − lr λ θ inside Adam's update.
+    Decoupled(f64),
+    /// L2 in the gradient, g ← g + λ θ before clipping (PyTorch's `Adam(weight_decay=λ)`).
+    L2(f64),
+}
+
+/// Which evaluations select the kept parameters (and what patience counts).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Selection {
+    /// The loss every step computes, as the criterion of the parameters it was computed at
+    /// (before that step's update): every step is an evaluation.
+    StepLoss,
+    /// [`Objective::criterion`] at the start, every this many steps and after the last.
+    Every(usize),
+}
+
+/// What a non-finite loss, gradient or updated parameter vector does.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NonFinite {
+    /// End training ([`TerminationReason::NonFinite`]); a non-finite loss or gradient at the
+    /// start is an error, [`TrainError::NonFiniteStart`].
+    Stop,
+    /// Put back the last finite parameters, forget Adam's moments and halve the learning rate
+    /// from then on; more than `max_retries` in a row is [`TrainError::Diverged`].
+    Rollback {
+        /// Consecutive non-finite steps tolerated.
+        max_retries: usize,
+    },
+}
+
+/// The settings of [`train`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TrainerConfig {
+    /// Adam steps (at most).
+    pub iterations: usize,
+    /// Base learning rate.
+    pub learning_rate: f64,
+    /// The rate's schedule over `iterations`.
+    pub schedule: LrSchedule,
+    /// Clip the gradient's Euclidean norm to this.
+    pub grad_clip: Option<f64>,
+    /// Weight decay.
+    pub weight_decay: WeightDecay,
+    /// Which evaluations select the kept parameters.
+    pub selection: Selection,
+    /// Stop after this many evaluations without improvement.
+    pub patience: Option<usize>,
+    /// What a non-finite step does.
+    pub non_finite: NonFinite,
+    /// Stop after the step that exceeds this many seconds.
+    pub budget_seconds: Option<f64>,
+}
+
+impl Default for TrainerConfig {
+    /// 1 000 steps at a constant 1e-3, no clipping or decay, the loss of every step as the
+    /// criterion, no patience or budget, stop on a non-finite step.
+    fn default() -> Self {
+        Self {
+            iterations: 1000,
+            learning_rate: 1e-3,
+            schedule: LrSchedule::Constant,
+            grad_clip: None,
+            weight_decay: WeightDecay::Decoupled(0.0),
+            selection: Selection::StepLoss,
+            patience: None,
+            non_finite: NonFinite::Stop,
+            budget_seconds: None,
+        }
+    }
+}
+
+/// What the observer sees after every step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Progress {
+    /// Steps done (1-based).
+    pub iteration: usize,
+    /// Steps planned.
+    pub iterations: usize,
+    /// This step's loss (NaN for a non-finite step that was rolled back).
+    pub loss: f64,
+    /// The best criterion so far.
+    pub best_loss: f64,
+    /// The learning rate used.
+    pub learning_rate: f64,
+    /// Time since training started.
+    pub elapsed: Duration,
+}
+
+/// Why [`train`] stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TerminationReason {
+    /// All planned steps ran.
+    #[default]
+    Iterations,
+    /// The wall-clock budget ran out.
+    Budget,
+    /// The criterion stopped improving.
+    Patience,
+    /// The observer asked to stop.
+    Interrupted,
+    /// A step was not finite ([`NonFinite::Stop`]).
+    NonFinite,
+}
+
+/// What [`train`] did; the objective holds the best parameters when it returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrainerReport {
+    /// The score at the start ([`Selection::Every`] only).
+    pub initial: Option<Score>,
+    /// The best score seen (the kept parameters'); an infinite criterion if none was.
+    pub best: Score,
+    /// The step count at which the kept parameters were reached (0 = the start).
+    pub best_iteration: usize,
+    /// Steps run.
+    pub iterations_run: usize,
+    /// Steps rolled back ([`NonFinite::Rollback`]).
+    pub rollbacks: usize,
+    /// Why training stopped.
+    pub termination: TerminationReason,
+    /// (step count, criterion) at every evaluation, NaN where it could not be computed.
+    pub history: Vec<(usize, f64)>,
+    /// Wall-clock seconds.
+    pub seconds: f64,
+}
+
+/// How [`train`] fails.
+#[derive(Debug)]
+pub enum TrainError<E> {
+    /// The objective's error.
+    Objective(E),
+    /// The loss or gradient at the start was not finite ([`NonFinite::Stop`]).
+    NonFiniteStart,
+    /// More than `max_retries` consecutive non-finite steps ([`NonFinite::Rollback`]); the
+    /// objective holds the best parameters.
+    Diverged {
+        /// The step at which it gave up.
+        iteration: usize,
+        /// Consecutive non-finite steps.
+        retries: usize,
+        /// The learning rate of that step.
+        learning_rate: f64,
+    },
+}
+
+impl<E> From<E> for TrainError<E> {
+    fn from(e: E) -> Self {
+        TrainError::Objective(e)
+    }
+}
+
+/// The kept parameters and what patience counts.
+struct KeepBest {
+    params: Vec<f64>,
+    score: Score,
+    iteration: usize,
+    evals_since: usize,
+    history: Vec<(usize, f64)>,
+}
+
+impl KeepBest {
+    /// Records an evaluation of `params` reached after `iteration` steps (`None`: it could not
+    /// be computed).
+    fn record(&mut self, iteration: usize, score: Option<Score>, params: &[f64]) {
+        match score.filter(|s| s.criterion.is_finite()) {
+            Some(s) => {
+                self.history.push((iteration, s.criterion));
+                if s.criterion < self.score.criterion {
+                    self.score = s;
+                    self.iteration = iteration;
+                    self.params.clear();
+                    self.params.extend_from_slice(params);
+                    self.evals_since = 0;
+                } else {
+                    self.evals_since += 1;
+                }
+            }
+            None => {
+                self.history.push((iteration, f64::NAN));
+                self.evals_since += 1;
+            }
+        }
+    }
+}
+
+/// Trains `objective` with Adam under `config`, leaving it with the best parameters seen.
+/// `observer` is called after every step; `ControlFlow::Break(())` stops after that step.
+///
+/// # Errors
+/// The objective's errors; [`TrainError::NonFiniteStart`] and [`TrainError::Diverged`] as
+/// [`NonFinite`] says.
+pub fn train<O: Objective>(
+    objective: &mut O,
+    config: &TrainerConfig,
+    mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
+) -> Result<TrainerReport, TrainError<O::Error>> {
+    let start = Instant::now();
+    let n = config.iterations;
+    let mut params = objective.params();
+    let initial = match config.selection {
+        Selection::Every(_) => Some(objective.criterion()?),
+        Selection::StepLoss => None,
+    };
+    let mut best = KeepBest {
+        params: params.clone(),
+        score: initial.unwrap_or(Score::of(f64::INFINITY)),
+        iteration: 0,
+        evals_since: 0,
+        history: initial.iter().map(|s| (0, s.criterion)).collect(),
+    };
+    let decoupled = match config.weight_decay {
+        WeightDecay::Decoupled(l) => l,
+        WeightDecay::L2(_) => 0.0,
+    };
+    let mut adam = Adam::new(AdamConfig {
+        lr: config.learning_rate,
+        weight_decay: decoupled,
+        ..AdamConfig::default()
+    });
+    let mut last_good = params.clone();
+    let (mut backoff, mut retries, mut rollbacks) = (1.0, 0, 0);
+    let mut iterations_run = 0;
+    let mut termination = TerminationReason::Iterations;
+
+    for it in 0..n {
+        let lr = config.learning_rate * config.schedule.factor(it, n) * backoff;
+        let step = objective.loss_and_gradient(it)?;
+        let loss_not_finite = step.is_none();
+        let mut next = None;
+        if let Some((value, mut grad)) = step {
+            if config.selection == Selection::StepLoss {
+                best.record(it, Some(Score::of(value)), &params);
+            }
+            if let WeightDecay::L2(l) = config.weight_decay {
+                grad.iter_mut().zip(&params).for_each(|(g, p)| *g += l * p);
+            }
+            if let Some(c) = config.grad_clip {
+                clip_grad_norm(&mut grad, c);
+            }
+            let mut stepped = params.clone();
+            adam.config.lr = lr;
+            adam.step(&mut stepped, &grad);
+            if stepped.iter().all(|p| p.is_finite()) {
+                next = Some((value, stepped));
+            }
+        }
+        let value = match next {
+            Some((value, stepped)) => {
+                objective.update(&stepped)?;
+                last_good.clone_from(&stepped);
+                params = stepped;
+                retries = 0;
+                value
+            }
+            None => match config.non_finite {
+                NonFinite::Stop if it == 0 && loss_not_finite => {
+                    return Err(TrainError::NonFiniteStart);
+                }
+                NonFinite::Stop => {
+                    termination = TerminationReason::NonFinite;
+                    break;
+                }
+                NonFinite::Rollback { max_retries } => {
+                    retries += 1;
+                    rollbacks += 1;
+                    backoff *= 0.5;
+                    objective.restore(&last_good)?;
+                    params.clone_from(&last_good);
+                    adam.reset();
+                    if retries > max_retries {
+                        objective.restore(&best.params)?;
+                        return Err(TrainError::Diverged {
+                            iteration: it,
+                            retries,
+                            learning_rate: lr,
+                        });
+                    }
+                    f64::NAN
+                }
+            },
+        };
+        iterations_run = it + 1;
+        let over_budget = config
+            .budget_seconds
+            .is_some_and(|b| start.elapsed().as_secs_f64() >= b);
+        if let Selection::Every(every) = config.selection
+            && ((it + 1) % every == 0 || it + 1 == n || over_budget)
+        {
+            let score = match objective.criterion() {
+                Ok(s) => Some(s),
+                Err(e) if O::recoverable(&e) => None,
+                Err(e) => return Err(e.into()),
+            };
+            best.record(it + 1, score, &params);
+        }
+        let progress = Progress {
+            iteration: it + 1,
+            iterations: n,
+            loss: value,
+            best_loss: best.score.criterion,
+            learning_rate: lr,
+            elapsed: start.elapsed(),
+        };
+        if observer(&progress).is_break() {
+            termination = TerminationReason::Interrupted;
+            break;
+        }
+        if over_budget {
+            termination = TerminationReason::Budget;
+            break;
+        }
+        if config.patience.is_some_and(|p| best.evals_since >= p) {
+            termination = TerminationReason::Patience;
+            break;
+        }
+    }
+    if termination == TerminationReason::Iterations && config.selection == Selection::StepLoss {
+        // The parameters of the last step have not been scored yet.
+        match objective.loss_and_gradient(n)? {
+            Some((value, _)) => best.record(n, Some(Score::of(value)), &params),
+            None if n > 0 => termination = TerminationReason::NonFinite,
+            None => return Err(TrainError::NonFiniteStart),
+        }
+    }
+    if iterations_run == n && termination != TerminationReason::NonFinite {
+        termination = TerminationReason::Iterations;
+    }
+    objective.restore(&best.params)?;
+    Ok(TrainerReport {
+        initial,
+        best: best.score,
+        best_iteration: best.iteration,
+        iterations_run,
+        rollbacks,
+        termination,
+        history: best.history,
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}

@@ -1,0 +1,221 @@
+//! The shared training loop's policies on small objectives whose every step is known.
+
+use std::ops::ControlFlow;
+
+use neural_field::trainer::{
+    self, NonFinite, Objective, Progress, Score, Selection, TerminationReason, TrainError,
+    TrainerConfig, WeightDecay,
+};
+
+/// f(θ) = Σ (θᵢ − 1)², with scripted non-finite steps and a scripted criterion.
+struct Scripted {
+    theta: Vec<f64>,
+    /// Steps whose gradient is NaN.
+    nan_steps: Vec<usize>,
+    /// Criterion values returned in turn by `criterion` (then the loss).
+    criteria: Vec<f64>,
+    evaluations: usize,
+    restores: usize,
+}
+
+impl Scripted {
+    fn new(theta: Vec<f64>) -> Self {
+        Self {
+            theta,
+            nan_steps: Vec::new(),
+            criteria: Vec::new(),
+            evaluations: 0,
+            restores: 0,
+        }
+    }
+
+    fn loss(&self) -> f64 {
+        self.theta.iter().map(|t| (t - 1.0) * (t - 1.0)).sum()
+    }
+}
+
+impl Objective for Scripted {
+    type Error = String;
+
+    fn params(&self) -> Vec<f64> {
+        self.theta.clone()
+    }
+
+    fn update(&mut self, params: &[f64]) -> Result<(), String> {
+        self.theta = params.to_vec();
+        Ok(())
+    }
+
+    fn restore(&mut self, params: &[f64]) -> Result<(), String> {
+        self.restores += 1;
+        self.update(params)
+    }
+
+    fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, String> {
+        if self.nan_steps.contains(&step) {
+            return Ok(None);
+        }
+        let grad = self.theta.iter().map(|t| 2.0 * (t - 1.0)).collect();
+        Ok(Some((self.loss(), grad)))
+    }
+
+    fn criterion(&mut self) -> Result<Score, String> {
+        let c = self.criteria.get(self.evaluations).copied();
+        self.evaluations += 1;
+        Ok(Score {
+            criterion: c.unwrap_or_else(|| self.loss()),
+            loss: self.loss(),
+        })
+    }
+}
+
+fn run(
+    obj: &mut Scripted,
+    config: &TrainerConfig,
+) -> (
+    Result<trainer::TrainerReport, TrainError<String>>,
+    Vec<Progress>,
+) {
+    let mut seen = Vec::new();
+    let r = trainer::train(obj, config, |p| {
+        seen.push(p.clone());
+        ControlFlow::Continue(())
+    });
+    (r, seen)
+}
+
+#[test]
+fn a_rolled_back_step_restores_the_parameters_and_halves_the_rate() {
+    let mut obj = Scripted::new(vec![3.0]);
+    obj.nan_steps = vec![2, 3];
+    let config = TrainerConfig {
+        iterations: 6,
+        learning_rate: 0.1,
+        selection: Selection::Every(100),
+        non_finite: NonFinite::Rollback { max_retries: 2 },
+        ..TrainerConfig::default()
+    };
+    let (r, seen) = run(&mut obj, &config);
+    let r = r.unwrap();
+    assert_eq!((r.rollbacks, r.iterations_run), (2, 6));
+    let lrs: Vec<f64> = seen.iter().map(|p| p.learning_rate).collect();
+    assert_eq!(lrs, [0.1, 0.1, 0.1, 0.05, 0.025, 0.025]);
+    assert!(seen[2].loss.is_nan() && seen[3].loss.is_nan() && seen[4].loss.is_finite());
+    // Scored at the start and after the last step only; the last is the best.
+    assert_eq!(r.history.iter().map(|h| h.0).collect::<Vec<_>>(), [0, 6]);
+    assert_eq!(r.best_iteration, 6);
+}
+
+#[test]
+fn too_many_non_finite_steps_in_a_row_diverge_with_the_best_parameters_restored() {
+    let mut obj = Scripted::new(vec![3.0]);
+    obj.nan_steps = vec![1, 2, 3, 4];
+    let config = TrainerConfig {
+        iterations: 10,
+        selection: Selection::Every(1),
+        non_finite: NonFinite::Rollback { max_retries: 3 },
+        ..TrainerConfig::default()
+    };
+    let (r, _) = run(&mut obj, &config);
+    match r {
+        Err(TrainError::Diverged {
+            iteration, retries, ..
+        }) => assert_eq!((iteration, retries), (4, 4)),
+        other => panic!("expected divergence, got {other:?}"),
+    }
+    // The best was after step 1 (the only finite update).
+    assert!(obj.theta[0] < 3.0);
+}
+
+#[test]
+fn the_stop_policy_ends_training_and_fails_only_at_the_start() {
+    let config = TrainerConfig {
+        iterations: 10,
+        ..TrainerConfig::default()
+    };
+    let mut obj = Scripted::new(vec![3.0]);
+    obj.nan_steps = vec![0];
+    assert!(matches!(
+        run(&mut obj, &config).0,
+        Err(TrainError::NonFiniteStart)
+    ));
+    let mut obj = Scripted::new(vec![3.0]);
+    obj.nan_steps = vec![4];
+    let r = run(&mut obj, &config).0.unwrap();
+    assert_eq!(r.termination, TerminationReason::NonFinite);
+    // Steps 0–3 scored θ₀…θ₃; the kept one is θ₃, the lowest.
+    assert_eq!(r.history.len(), 4);
+    assert_eq!(r.best_iteration, 3);
+}
+
+#[test]
+fn step_loss_selection_scores_every_step_and_the_final_parameters() {
+    let mut obj = Scripted::new(vec![3.0, -1.0]);
+    let config = TrainerConfig {
+        iterations: 5,
+        learning_rate: 0.1,
+        ..TrainerConfig::default()
+    };
+    let r = run(&mut obj, &config).0.unwrap();
+    assert_eq!(r.termination, TerminationReason::Iterations);
+    assert_eq!(
+        r.history.iter().map(|h| h.0).collect::<Vec<_>>(),
+        [0, 1, 2, 3, 4, 5]
+    );
+    assert!(r.history.windows(2).all(|w| w[1].1 < w[0].1));
+    assert_eq!(r.best_iteration, 5);
+    assert_eq!(r.best.criterion.to_bits(), obj.loss().to_bits());
+}
+
+#[test]
+fn patience_counts_evaluations_without_improvement_and_keeps_the_best() {
+    let mut obj = Scripted::new(vec![3.0]);
+    // Start 10, then 5, 7, 8, 9, …: the best is after step 1.
+    obj.criteria = vec![10.0, 5.0, 7.0, 8.0, 9.0, 9.5, 9.7];
+    let config = TrainerConfig {
+        iterations: 50,
+        selection: Selection::Every(1),
+        patience: Some(3),
+        ..TrainerConfig::default()
+    };
+    let (r, seen) = run(&mut obj, &config);
+    let r = r.unwrap();
+    assert_eq!(r.termination, TerminationReason::Patience);
+    assert_eq!((r.best_iteration, r.iterations_run, seen.len()), (1, 4, 4));
+    assert_eq!(r.best.criterion.to_bits(), 5.0f64.to_bits());
+    assert!(
+        seen.iter()
+            .all(|p| p.best_loss.to_bits() == 5.0f64.to_bits())
+    );
+}
+
+#[test]
+fn l2_decay_enters_the_gradient_and_decoupled_decay_the_update() {
+    // At θ = 1 the loss gradient is 0, so only the decay moves θ. Adam's first step moves a
+    // parameter by lr · g / (|g| + ε) ≈ lr for the L2 gradient g = λθ, and by lr · λ θ
+    // when decoupled.
+    let step = |wd| {
+        let mut obj = Scripted::new(vec![1.0]);
+        // A criterion that improves, so the stepped parameters are the kept ones.
+        obj.criteria = vec![1.0, 0.5];
+        let config = TrainerConfig {
+            iterations: 1,
+            learning_rate: 0.01,
+            weight_decay: wd,
+            selection: Selection::Every(1),
+            ..TrainerConfig::default()
+        };
+        let _ = run(&mut obj, &config);
+        obj.theta[0]
+    };
+    let l2 = step(WeightDecay::L2(0.1));
+    let decoupled = step(WeightDecay::Decoupled(0.1));
+    assert!(
+        (l2 - (1.0 - 0.01 * 0.1 / (0.1 + 1e-8))).abs() < 1e-15,
+        "{l2}"
+    );
+    assert!(
+        (decoupled - (1.0 - 0.01 * 0.1)).abs() < 1e-15,
+        "{decoupled}"
+    );
+}
