@@ -212,7 +212,7 @@ fn ctrl_c_stops_training_and_saves_the_best_model() {
     assert!(err.contains("interrupted after"), "{err}");
     let m: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
-    assert_eq!(m["training"]["stopped_early"], true);
+    assert_eq!(m["training"]["termination"], "interrupted");
     assert!(m["training"]["iterations_run"].as_u64().unwrap() < 100000);
     diffeo_ds::SavedModel::load(&dir.join("model.json")).unwrap();
     let _ = std::fs::remove_dir_all(dir);

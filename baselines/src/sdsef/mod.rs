@@ -89,8 +89,9 @@ pub struct SdsEfConfig {
     pub chunk_rows: usize,
     /// Seed of the random projections and of the speed net's initialisation.
     pub seed: u64,
-    /// Wall-clock budget in seconds: once it has run out, stop before the next step, keeping
-    /// the best parameters evaluated so far (`None`: the epoch count and patience decide). For comparisons at equal training time; not in the release.
+    /// Wall-clock budget in seconds: stop after the step that exceeds it, keeping the best
+    /// parameters evaluated so far (`None`: the epoch count and patience decide). For
+    /// comparisons at equal training time; not in the release.
     #[serde(default)]
     pub budget_seconds: Option<f64>,
 }
