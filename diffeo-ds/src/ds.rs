@@ -316,20 +316,14 @@ impl DiffeoDs {
     }
 
     /// `f ← s(x) f` row by row for the points `xs` and their velocities `f` (no-op without a
-    /// learned speed); `speeds` receives s.
-    fn scale_by_speed(
-        &self,
-        xs: &[f64],
-        f: &mut [f64],
-        speeds: &mut Vec<f64>,
-        ws: &mut FlowWorkspace,
-    ) {
+    /// learned speed; the speeds go through `ws.scratch`).
+    fn scale_by_speed(&self, xs: &[f64], f: &mut [f64], ws: &mut FlowWorkspace) {
         let Some(sigma) = &self.speed else {
             return;
         };
-        speeds_into(sigma, xs, speeds, &mut ws.net);
+        speeds_into(sigma, xs, &mut ws.scratch, &mut ws.net);
         let d = self.dim();
-        for (row, s) in f.chunks_exact_mut(d).zip(speeds.iter()) {
+        for (row, s) in f.chunks_exact_mut(d).zip(&ws.scratch) {
             row.iter_mut().for_each(|v| *v *= s);
         }
     }
@@ -391,9 +385,7 @@ impl DiffeoDs {
             self.latent.velocity_into(&y, &self.latent_target, out);
             ws.lu.factor(&k);
             solve_push_forward(&ws.lu, out)?;
-            let mut speeds = std::mem::take(&mut ws.scratch);
-            self.scale_by_speed(x, out, &mut speeds, ws);
-            ws.scratch = speeds;
+            self.scale_by_speed(x, out, ws);
             check_finite(out)
         } else {
             // One point is the batch of one: the block-major state [z, w₁, …] of a single
@@ -537,9 +529,7 @@ impl DiffeoDs {
             }
             JacobianMode::Autograd => unreachable!("the callers handle it point by point"),
         }
-        let mut speeds = std::mem::take(&mut ws.scratch);
-        self.scale_by_speed(xs, out, &mut speeds, ws);
-        ws.scratch = speeds;
+        self.scale_by_speed(xs, out, ws);
         check_finite(out)
     }
 
