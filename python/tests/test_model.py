@@ -220,7 +220,7 @@ def test_batch_queries_release_the_gil(sshape_model):
 def test_a_learned_speed_fits_round_trips_and_keeps_the_lyapunov_decrease(sshape, tmp_path):
     args = (sshape.positions, sshape.velocities)
     kw = dict(dt=sshape.dt, iterations=20, eval_every=10, layers=1, width=8, progress=False)
-    m = odemorph.DiffeoDS.fit(*args, speed_layers=1, speed_width=4, **kw)
+    m = odemorph.DiffeoDS.fit(*args, speed_layers=1, speed_width=4, trajectory_weight=0.0, **kw)
     path = tmp_path / "speed.json"
     m.save(path)
     assert '"speed"' in path.read_text()
