@@ -22,14 +22,18 @@ use odemorph::report;
 use odemorph::settings::TrainFlags;
 use rayon::prelude::*;
 
-use super::train::{parse_shape, prepare_out_dir};
+use super::train::{parse_shape_list, prepare_out_dir};
 
 /// Arguments of `odemorph lasa-bench`.
+/// The shapes of `--shapes`, parsed with the command line.
+#[derive(Debug, Clone)]
+struct ShapeList(Vec<Shape>);
+
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// `all` or a comma-separated list of shape names.
-    #[arg(long, default_value = "all")]
-    shapes: String,
+    #[arg(long, default_value = "all", value_parser = |text: &str| parse_shape_list(text).map(ShapeList))]
+    shapes: ShapeList,
     /// Seeds per shape (seed, seed + 1, …).
     #[arg(long, default_value_t = 1)]
     trials: usize,
@@ -96,14 +100,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     if args.trials == 0 {
         bail!("--trials must be at least 1");
     }
-    let shapes: Vec<Shape> = if args.shapes.eq_ignore_ascii_case("all") {
-        Shape::ALL.to_vec()
-    } else {
-        args.shapes
-            .split(',')
-            .map(parse_shape)
-            .collect::<Result<_>>()?
-    };
+    let shapes = args.shapes.0.clone();
     let ode = args.flags.resolve()?;
     ode.validate()?;
     let settings = CompareSettings {

@@ -7,7 +7,7 @@ use clap::Args;
 use diffeo_ds::SavedModel;
 use odemorph::pipeline;
 
-use super::train::{parse_shape, prepare_out_dir, write_outputs};
+use super::train::{prepare_out_dir, write_outputs};
 
 /// Arguments of `odemorph eval`.
 #[derive(Debug, Args)]
@@ -20,7 +20,7 @@ pub struct EvalArgs {
     json: bool,
     /// The shape the model was trained on (default: found from the model's normalisation).
     #[arg(long)]
-    shape: Option<String>,
+    shape: Option<lasa_data::Shape>,
     /// Also write metrics.json, rollouts.csv and field.png/svg into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -28,7 +28,7 @@ pub struct EvalArgs {
 
 /// Runs `odemorph eval`.
 pub fn run(args: &EvalArgs) -> Result<()> {
-    let hint = args.shape.as_deref().map(parse_shape).transpose()?;
+    let hint = args.shape;
     let model = SavedModel::load(&args.model)?;
     let set = pipeline::shape_of_model(&model, &args.model, hint)?;
     let eval = pipeline::evaluate(&model.ds, &set)?;

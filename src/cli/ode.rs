@@ -24,8 +24,8 @@ pub struct OdeArgs {
     #[arg(long)]
     method: Method,
     /// Problem: linear, exponential, arenstorf, lorenz, vanderpol, brusselator, kepler.
-    #[arg(long)]
-    problem: String,
+    #[arg(long, value_parser = |name: &str| Problem::by_name(name))]
+    problem: Problem,
     /// Number of fixed steps (required for fixed-step methods).
     #[arg(long)]
     steps: Option<usize>,
@@ -81,7 +81,7 @@ pub fn run(args: &OdeArgs) -> Result<()> {
 
 fn solve(args: &OdeArgs) -> Result<OdeReport> {
     let method = args.method;
-    let problem = Problem::by_name(&args.problem)?;
+    let problem = args.problem.clone();
     let t_end = args.t_end.unwrap_or(problem.t1);
     if !t_end.is_finite() {
         bail!("--t-end must be finite, got {t_end}");

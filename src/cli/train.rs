@@ -16,7 +16,7 @@ use odemorph::settings::TrainFlags;
 pub struct TrainArgs {
     /// LASA shape name (e.g. Sshape, GShape, Multi_Models_1).
     #[arg(long)]
-    shape: String,
+    shape: lasa_data::Shape,
     /// Output directory (default: runs/SHAPE).
     #[arg(long)]
     out: Option<PathBuf>,
@@ -25,9 +25,20 @@ pub struct TrainArgs {
 }
 
 /// Parses a shape name with the valid names in the error.
-pub fn parse_shape(name: &str) -> Result<lasa_data::Shape> {
+fn parse_shape(name: &str) -> Result<lasa_data::Shape> {
     name.parse::<lasa_data::Shape>()
         .map_err(|e| anyhow::anyhow!("{e}"))
+}
+
+/// The shapes of `--shapes`: `all`, or a comma-separated list of names.
+///
+/// # Errors
+/// An unknown name (the message lists the valid ones).
+pub fn parse_shape_list(text: &str) -> Result<Vec<lasa_data::Shape>> {
+    if text.trim().eq_ignore_ascii_case("all") {
+        return Ok(lasa_data::Shape::ALL.to_vec());
+    }
+    text.split(',').map(parse_shape).collect()
 }
 
 /// Creates `dir` and checks that files can be written into it.
@@ -44,7 +55,7 @@ pub fn prepare_out_dir(dir: &Path) -> Result<()> {
 /// Runs `odemorph train`.
 pub fn run(args: &TrainArgs) -> Result<()> {
     progress::install_ctrlc();
-    let shape = parse_shape(&args.shape)?;
+    let shape = args.shape;
     let settings = args.flags.resolve()?;
     // `--threads N` is every thread of the run: the gradient's shards, the batch queries of
     // the rollout monitor and the evaluation all share rayon's global pool of N workers.
