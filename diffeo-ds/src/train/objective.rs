@@ -183,17 +183,18 @@ fn shard_loss_and_gradient(
     let mut value = 0.0;
     let mut adj_f = Matrix::zeros(m, d);
     let mut adj_speed = vec![0.0; m];
-    let scale = 2.0 / m_total as f64;
+    let m_total = m_total as f64;
     for b in 0..m {
         let (s, w, a) = (speeds[b], w1.row(b), adj_f.row_mut(b));
         for j in 0..d {
+            // With s = 1 these are exactly the operations of the loss without a speed.
             let r = s * w[j] - velocities[b * d + j];
             value += r * r;
-            a[j] = scale * s * r;
-            adj_speed[b] += scale * r * w[j];
+            a[j] = 2.0 * s * r / m_total;
+            adj_speed[b] += 2.0 * r * w[j] / m_total;
         }
     }
-    value /= m_total as f64;
+    value /= m_total;
     if !value.is_finite() {
         return Err(DsError::NonFinite {
             what: "training loss",
