@@ -206,12 +206,12 @@ pub fn protocol_table(
 
 /// The closing notes of `table.md`: trainings stopped on a non-finite loss, the failed jobs
 /// (`failures`, already formatted), the jobs of a report-only run that have no saved trial
-/// (`not_run`) and the wall-clock time `wall` in seconds.
+/// (`not_run`) and the wall-clock time `wall` in seconds (`None` for a report-only run).
 pub fn closing_notes(
     trials: &[Trial],
     failures: &[String],
     not_run: &[String],
-    wall: f64,
+    wall: Option<f64>,
 ) -> String {
     let mut md = String::new();
     let stops: Vec<String> = trials
@@ -250,7 +250,13 @@ pub fn closing_notes(
             not_run.join(", ")
         );
     }
-    let _ = writeln!(md, "\nWall-clock time of the whole benchmark: {wall:.0} s.");
+    let _ = match wall {
+        Some(w) => writeln!(md, "\nWall-clock time of the whole benchmark: {w:.0} s."),
+        None => writeln!(
+            md,
+            "\nWritten from the saved trials (`--report-only`), training nothing."
+        ),
+    };
     md
 }
 

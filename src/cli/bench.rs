@@ -230,7 +230,7 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             Err(e) => failures.push(format!("{e:#}")),
         }
     }
-    let wall = start.elapsed().as_secs_f64();
+    let wall = (!args.report_only).then(|| start.elapsed().as_secs_f64());
 
     let mut md = report::introduction(preprocessing, args.trials, settings.ode.seed);
     for &protocol in &protocols {
