@@ -243,6 +243,8 @@ pub struct TrainerReport {
 pub enum TrainError<E> {
     /// The objective's error.
     Objective(E),
+    /// A setting out of range (named in the message).
+    InvalidConfig(String),
     /// The loss or gradient at the start was not finite ([`NonFinite::Stop`]).
     NonFiniteStart,
     /// More than `max_retries` consecutive non-finite steps ([`NonFinite::Rollback`]); the
@@ -255,6 +257,39 @@ pub enum TrainError<E> {
         /// The learning rate of that step.
         learning_rate: f64,
     },
+}
+
+impl TrainerConfig {
+    /// Checks the values: a positive finite learning rate, clip and budget, a finite
+    /// non-negative weight decay, `Selection::Every(n)` with n ≥ 1.
+    ///
+    /// # Errors
+    /// The first bad value, named.
+    pub fn validate(&self) -> Result<(), String> {
+        let positive = |v: f64| v.is_finite() && v > 0.0;
+        let decay = match self.weight_decay {
+            WeightDecay::Decoupled(l) | WeightDecay::L2(l) => l,
+        };
+        if !positive(self.learning_rate) {
+            return Err(format!(
+                "learning rate must be positive, got {}",
+                self.learning_rate
+            ));
+        }
+        if let Some(c) = self.grad_clip.filter(|c| !positive(*c)) {
+            return Err(format!("gradient clip must be positive, got {c}"));
+        }
+        if let Some(b) = self.budget_seconds.filter(|b| !positive(*b)) {
+            return Err(format!("budget must be positive, got {b} s"));
+        }
+        if !(decay.is_finite() && decay >= 0.0) {
+            return Err(format!("weight decay must be ≥ 0, got {decay}"));
+        }
+        if self.selection == Selection::Every(0) {
+            return Err("evaluations every 0 steps".into());
+        }
+        Ok(())
+    }
 }
 
 impl<E> From<E> for TrainError<E> {
@@ -301,13 +336,14 @@ impl KeepBest {
 /// `observer` is called after every step; `ControlFlow::Break(())` stops after that step.
 ///
 /// # Errors
-/// The objective's errors; [`TrainError::NonFiniteStart`] and [`TrainError::Diverged`] as
-/// [`NonFinite`] says.
+/// [`TrainError::InvalidConfig`] ([`TrainerConfig::validate`]); the objective's errors;
+/// [`TrainError::NonFiniteStart`] and [`TrainError::Diverged`] as [`NonFinite`] says.
 pub fn train<O: Objective>(
     objective: &mut O,
     config: &TrainerConfig,
     mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainerReport, TrainError<O::Error>> {
+    config.validate().map_err(TrainError::InvalidConfig)?;
     let start = Instant::now();
     let n = config.iterations;
     let mut params = objective.params();

@@ -219,3 +219,32 @@ fn l2_decay_enters_the_gradient_and_decoupled_decay_the_update() {
         "{decoupled}"
     );
 }
+
+#[test]
+fn settings_out_of_range_are_refused_before_any_step() {
+    for bad in [
+        TrainerConfig {
+            learning_rate: 0.0,
+            ..TrainerConfig::default()
+        },
+        TrainerConfig {
+            selection: Selection::Every(0),
+            ..TrainerConfig::default()
+        },
+        TrainerConfig {
+            grad_clip: Some(f64::NAN),
+            ..TrainerConfig::default()
+        },
+        TrainerConfig {
+            weight_decay: WeightDecay::L2(-1.0),
+            ..TrainerConfig::default()
+        },
+    ] {
+        let mut obj = Scripted::new(vec![3.0]);
+        assert!(matches!(
+            run(&mut obj, &bad).0,
+            Err(TrainError::InvalidConfig(_))
+        ));
+        assert_eq!(obj.theta, [3.0], "no step was taken");
+    }
+}

@@ -299,6 +299,7 @@ impl SdsEf {
             trainer::train(&mut problem, &config, |_| ControlFlow::Continue(())).map_err(|e| {
                 match e {
                     TrainError::Objective(e) => e,
+                    TrainError::InvalidConfig(m) => BaselineError::InvalidConfig(m),
                     TrainError::NonFiniteStart => {
                         BaselineError::Numerical("initial loss or gradient is not finite".into())
                     }

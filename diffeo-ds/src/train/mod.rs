@@ -337,6 +337,7 @@ pub fn train(
                 learning_rate,
             });
         }
+        Err(TrainError::InvalidConfig(m)) => return Err(DsError::InvalidConfig(m)),
         Err(TrainError::NonFiniteStart) => {
             unreachable!("the rollback policy never stops on a non-finite step")
         }
