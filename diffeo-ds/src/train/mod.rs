@@ -140,13 +140,11 @@ impl TrainConfig {
     /// # Errors
     /// [`DsError::InvalidConfig`] naming the bad value.
     pub fn validate(&self) -> Result<(), DsError> {
+        // The loop's own settings (rate, clip, decay, budget, evaluation interval).
+        self.trainer_config()
+            .validate()
+            .map_err(DsError::InvalidConfig)?;
         let bad = |m: String| Err(DsError::InvalidConfig(m));
-        if !(self.learning_rate.is_finite() && self.learning_rate > 0.0) {
-            return bad(format!(
-                "learning_rate must be positive, got {}",
-                self.learning_rate
-            ));
-        }
         match self.minibatch {
             Minibatch::Shuffled { size: 0 } => {
                 return bad("minibatch size must be at least 1".into());
@@ -163,21 +161,8 @@ impl TrainConfig {
         {
             return bad("monitor points_per_demo must be at least 1".into());
         }
-        if let Some(b) = self.budget_seconds
-            && !(b.is_finite() && b > 0.0)
-        {
-            return bad(format!("budget_seconds must be positive, got {b}"));
-        }
         if self.threads == 0 {
             return bad("threads must be at least 1".into());
-        }
-        if self.eval_every == 0 {
-            return bad("eval_every must be at least 1".into());
-        }
-        if let Some(c) = self.grad_clip
-            && !(c.is_finite() && c > 0.0)
-        {
-            return bad(format!("grad_clip must be positive, got {c}"));
         }
         if let Some(t) = self.trajectory {
             if !(t.weight.is_finite() && t.weight > 0.0) {
@@ -190,13 +175,25 @@ impl TrainConfig {
                 return bad("trajectory points_per_demo must be at least 1".into());
             }
         }
-        if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
-            return bad(format!(
-                "weight_decay must be ≥ 0, got {}",
-                self.weight_decay
-            ));
-        }
         Ok(())
+    }
+
+    /// The settings of the loop, `neural_field::trainer::train`: the monitor every
+    /// `eval_every` steps, decoupled weight decay, rollback with halving on non-finite steps.
+    fn trainer_config(&self) -> TrainerConfig {
+        TrainerConfig {
+            iterations: self.iterations,
+            learning_rate: self.learning_rate,
+            schedule: self.schedule,
+            grad_clip: self.grad_clip,
+            weight_decay: WeightDecay::Decoupled(self.weight_decay),
+            selection: Selection::Every(self.eval_every),
+            patience: self.patience,
+            non_finite: NonFinite::Rollback {
+                max_retries: self.max_retries,
+            },
+            budget_seconds: self.budget_seconds,
+        }
     }
 }
 
@@ -310,20 +307,7 @@ pub fn train(
         order: (0..data.len()).collect(),
         cursor: data.len(), // forces a shuffle on the first minibatch
     };
-    let trainer_config = TrainerConfig {
-        iterations: config.iterations,
-        learning_rate: config.learning_rate,
-        schedule: config.schedule,
-        grad_clip: config.grad_clip,
-        weight_decay: WeightDecay::Decoupled(config.weight_decay),
-        selection: Selection::Every(config.eval_every),
-        patience: config.patience,
-        non_finite: NonFinite::Rollback {
-            max_retries: config.max_retries,
-        },
-        budget_seconds: config.budget_seconds,
-    };
-    let report = match trainer::train(&mut problem, &trainer_config, observer) {
+    let report = match trainer::train(&mut problem, &config.trainer_config(), observer) {
         Ok(r) => r,
         Err(TrainError::Objective(e)) => return Err(e),
         Err(TrainError::Diverged {
