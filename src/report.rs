@@ -204,13 +204,58 @@ pub fn protocol_table(
     md
 }
 
+/// A job of a report-only run that has no saved trial.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct MissingJob {
+    /// Its protocol.
+    pub protocol: Protocol,
+    /// Its method.
+    pub method: MethodKind,
+    /// Its shape.
+    pub shape: Shape,
+    /// Its seed.
+    pub seed: u64,
+}
+
+/// The missing jobs grouped by protocol, method and seed, in order of first appearance:
+/// `reproduction SDS-EF (shortened) seed 1: all 30 shapes; generalisation … seed 0: BendedLine`
+/// (`shapes` is the number of shapes the run asked for).
+fn missing_summary(missing: &[MissingJob], shapes: usize) -> String {
+    let mut groups: Vec<((Protocol, MethodKind, u64), Vec<Shape>)> = Vec::new();
+    for m in missing {
+        let key = (m.protocol, m.method, m.seed);
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, g)) => g.push(m.shape),
+            None => groups.push((key, vec![m.shape])),
+        }
+    }
+    groups
+        .iter()
+        .map(|((protocol, method, seed), g)| {
+            let which = if g.len() == shapes && shapes > 1 {
+                format!("all {shapes} shapes")
+            } else {
+                g.iter().map(|s| s.name()).collect::<Vec<_>>().join(", ")
+            };
+            format!(
+                "{} {} seed {seed}: {which}",
+                protocol.name(),
+                method.label()
+            )
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
 /// The closing notes of `table.md`: trainings stopped on a non-finite loss, the failed jobs
 /// (`failures`, already formatted), the jobs of a report-only run that have no saved trial
-/// (`not_run`) and the wall-clock time `wall` in seconds (`None` for a report-only run).
+/// (`missing`, out of `shapes` shapes) and the wall-clock time `wall` in seconds (`None` for a
+/// report-only run).
 pub fn closing_notes(
     trials: &[Trial],
     failures: &[String],
-    not_run: &[String],
+    missing: &[MissingJob],
+    shapes: usize,
     wall: Option<f64>,
 ) -> String {
     let mut md = String::new();
@@ -242,12 +287,12 @@ pub fn closing_notes(
             failures.join("; ")
         );
     }
-    if !not_run.is_empty() {
+    if !missing.is_empty() {
         let _ = writeln!(
             md,
             "\nNo saved trial (the job failed when it ran, or has not run yet), left out of every table: {} jobs: {}.",
-            not_run.len(),
-            not_run.join(", ")
+            missing.len(),
+            missing_summary(missing, shapes)
         );
     }
     let _ = match wall {
@@ -335,6 +380,30 @@ pub fn box_figure(protocol: Protocol, methods: &[MethodKind], trials: &[Trial]) 
 mod tests {
     use super::*;
     use crate::compare::MethodRun;
+
+    #[test]
+    fn missing_jobs_are_grouped_by_protocol_method_and_seed() {
+        let job = |protocol, method, shape, seed| MissingJob {
+            protocol,
+            method,
+            shape,
+            seed,
+        };
+        let (r, g) = (Protocol::Reproduction, Protocol::Generalisation);
+        let missing = [
+            job(r, MethodKind::SdsEf, Shape::Angle, 1),
+            job(r, MethodKind::SdsEf, Shape::Sshape, 1),
+            job(g, MethodKind::Dmp, Shape::Sshape, 0),
+        ];
+        assert_eq!(
+            missing_summary(&missing, 2),
+            "reproduction SDS-EF seed 1: all 2 shapes; generalisation DMP seed 0: Sshape"
+        );
+        assert_eq!(
+            missing_summary(&missing[..1], 2),
+            "reproduction SDS-EF seed 1: Angle"
+        );
+    }
 
     fn metrics(v: f64) -> DemoMetrics {
         DemoMetrics {

@@ -18,7 +18,7 @@ use odemorph::names::NameParser;
 use odemorph::pipeline;
 use odemorph::plot;
 use odemorph::progress;
-use odemorph::report;
+use odemorph::report::{self, MissingJob};
 use odemorph::settings::TrainFlags;
 use rayon::prelude::*;
 
@@ -154,8 +154,8 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     let start = Instant::now();
     let trial_dir = args.out.join("trials");
     std::fs::create_dir_all(&trial_dir)?;
-    // Per job: the trial, or (report-only) the name of a job with no saved trial, or an error.
-    let results: Vec<Result<std::result::Result<Trial, String>>> = jobs
+    // Per job: the trial, or (report-only) the job with no saved trial, or an error.
+    let results: Vec<Result<std::result::Result<Trial, MissingJob>>> = jobs
         .par_iter()
         .map(|&(protocol, bench, seed, method)| {
             let name = format!(
@@ -169,7 +169,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             let reuse = args.resume || args.report_only;
             let trial = match compare::load_trial(&saved, &key).filter(|_| reuse) {
                 Some(trial) => trial,
-                None if args.report_only => return Ok(Err(name)),
+                None if args.report_only => {
+                    return Ok(Err(MissingJob {
+                        protocol,
+                        method,
+                        shape: bench.shape,
+                        seed,
+                    }));
+                }
                 None => {
                     if progress::interrupted() {
                         bail!("interrupted");
@@ -243,7 +250,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             &report::box_figure(protocol, &methods, &trials),
         )?;
     }
-    md.push_str(&report::closing_notes(&trials, &failures, &not_run, wall));
+    md.push_str(&report::closing_notes(
+        &trials,
+        &failures,
+        &not_run,
+        shapes.len(),
+        wall,
+    ));
     report::per_demo_csv(&trials).write(&args.out.join("per_demo.csv"))?;
     diffeo_ds::write_atomically(&args.out.join("table.md"), md.as_bytes())?;
     diffeo_ds::write_atomically(

@@ -458,7 +458,7 @@ fn report_only_trains_nothing_and_lists_the_jobs_without_a_saved_trial() {
     );
     let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
     assert!(
-        table.contains("No saved trial (the job failed when it ran, or has not run yet), left out of every table: 1 jobs: reproduction-ode-Line-seed1."),
+        table.contains("No saved trial (the job failed when it ran, or has not run yet), left out of every table: 1 jobs: reproduction ODE (ours) seed 1: Line."),
         "{table}"
     );
 }
