@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use diffeo_ds::neural_field::dense::{Complex, Lu, eigenvalues2, eigenvector2};
-use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
+use diffeo_ds::neural_field::{Activation, Architecture, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, SavedModel};
 use serde::Serialize;
@@ -32,13 +32,8 @@ pub fn query_points(n: usize, seed: u64) -> Vec<f64> {
 pub fn random_net(arch: Architecture, seed: u64) -> Result<Network> {
     Ok(Network::new(NetworkSpec {
         architecture: arch,
-        activation: Activation::Tanh,
-        input_dim: 2,
         seed,
-        init: Init::Default,
-        spectral_norm: None,
-        output_dim: None,
-        time_input: true,
+        ..NetworkSpec::mlp(2, 1, 1, Activation::Tanh)
     })?)
 }
 

@@ -1,6 +1,6 @@
 //! The training gradient through every solver stage and through Dv equals finite differences.
 
-use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
+use diffeo_ds::neural_field::{Activation, Architecture, Network, NetworkSpec};
 use diffeo_ds::{DiffeoDs, Flow, LatentDynamics, loss_and_gradient};
 
 use crate::common::rk4;
@@ -20,13 +20,8 @@ fn check(architecture: Architecture, seed: u64) {
 fn check_flow(architecture: Architecture, seed: u64, pinned: bool, speed: bool) {
     let net = Network::new(NetworkSpec {
         architecture,
-        activation: Activation::Tanh,
-        input_dim: 2,
         seed,
-        init: Init::Default,
-        spectral_norm: None,
-        output_dim: None,
-        time_input: true,
+        ..NetworkSpec::mlp(2, 1, 1, Activation::Tanh)
     })
     .unwrap();
     let target = vec![0.1, -0.1];

@@ -3,20 +3,15 @@
 
 use crate::common::{random_matrix, rel_err, rng};
 use neural_field::{
-    Activation, Architecture, Init, Matrix, Network, NetworkSpec, SpectralNorm, Tape, Workspace,
+    Activation, Architecture, Matrix, Network, NetworkSpec, SpectralNorm, Tape, Workspace,
 };
 
 /// Small specs covering every architecture, several activations and spectral norm.
 pub fn specs() -> Vec<NetworkSpec> {
     let base = |architecture, activation, seed| NetworkSpec {
         architecture,
-        activation,
-        input_dim: 2,
         seed,
-        init: Init::Default,
-        spectral_norm: None,
-        output_dim: None,
-        time_input: true,
+        ..NetworkSpec::mlp(2, 1, 1, activation)
     };
     vec![
         base(
