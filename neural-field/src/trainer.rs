@@ -367,7 +367,7 @@ pub fn train<O: Objective>(
         weight_decay: decoupled,
         ..AdamConfig::default()
     });
-    let mut last_good = params.clone();
+    // `params` are always the last finite ones: a non-finite step never replaces them.
     let (mut backoff, mut retries, mut rollbacks) = (1.0, 0, 0);
     let mut iterations_run = 0;
     let mut termination = TerminationReason::Iterations;
@@ -397,7 +397,6 @@ pub fn train<O: Objective>(
         let value = match next {
             Some((value, stepped)) => {
                 objective.update(&stepped)?;
-                last_good.clone_from(&stepped);
                 params = stepped;
                 retries = 0;
                 value
@@ -414,8 +413,7 @@ pub fn train<O: Objective>(
                     retries += 1;
                     rollbacks += 1;
                     backoff *= 0.5;
-                    objective.restore(&last_good)?;
-                    params.clone_from(&last_good);
+                    objective.restore(&params)?;
                     adam.reset();
                     if retries > max_retries {
                         objective.restore(&best.params)?;
