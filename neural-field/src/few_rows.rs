@@ -10,6 +10,8 @@
 //! same way whichever thread runs it, so results do not depend on the thread count.
 
 use crate::fma::mul_add;
+use std::cell::Cell;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Output columns per register tile (two AVX-512 or four AVX2 registers per row).
 const COL_BLOCK: usize = 16;
@@ -56,20 +58,71 @@ pub(crate) fn splits(k: usize, n: usize) -> bool {
 
 /// Runs `f` on one of rayon's worker threads (directly when already on one), so that the
 /// layer splits of [`Network::splits_layers`](crate::Network::splits_layers) inside it are
-/// cheap local joins. A split from outside the pool hands both halves to the pool and blocks
-/// the caller on a wake-up, once per layer (measured, ResNet 10 × 512 `BackwardJacobian`
-/// query: 21.5–25.7 ms from the main thread, 18.8–21.6 ms inside the pool, same runs).
+/// cheap local joins, and keeps a second worker polling for those joins' halves until `f`
+/// returns. Rayon puts an idle worker to sleep after a few rounds, and each wake-up costs more
+/// than half a 512 × 512 layer; the polling worker executes any pending rayon work, so it
+/// steals nothing from a busy pool. Nested calls on the same thread reuse the outer helper.
+///
+/// Measured (ResNet 10 × 512, one `BackwardJacobian` query, two threads, same run): rayon's
+/// plain join 34–37 ms, with the polling helper 20–21 ms; the kernel's scheduler, a quarter of
+/// both threads' time before, drops out of the profile.
 ///
 /// ```
 /// let sum = neural_field::on_worker(|| (1..=4).sum::<i32>());
 /// assert_eq!(sum, 10);
 /// ```
 pub fn on_worker<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    if rayon::current_thread_index().is_some() {
-        f()
-    } else {
-        rayon::scope(|_| f())
+    let on_pool = rayon::current_thread_index().is_some();
+    if on_pool && (rayon::current_num_threads() < 2 || HELPED.get()) {
+        return f();
     }
+    if rayon::current_num_threads() < 2 {
+        return rayon::scope(|_| f());
+    }
+    let done = AtomicBool::new(false);
+    rayon::scope(|s| {
+        let owner = rayon::current_thread_index();
+        let done = &done;
+        s.spawn(move |_| {
+            // Run by the owner itself (no other worker took it): nothing to help with.
+            if rayon::current_thread_index() == owner {
+                return;
+            }
+            while !done.load(Ordering::Acquire) {
+                if rayon::yield_now() != Some(rayon::Yield::Executed) {
+                    std::hint::spin_loop();
+                }
+            }
+        });
+        let _release = Helped::begin(done);
+        f()
+    })
+}
+
+/// Marks this thread as helped while alive; on drop (also when `f` panics, so the scope can
+/// end) releases the helper and restores the outer state.
+struct Helped<'a> {
+    done: &'a AtomicBool,
+    outer: bool,
+}
+
+impl<'a> Helped<'a> {
+    fn begin(done: &'a AtomicBool) -> Self {
+        let outer = HELPED.replace(true);
+        Helped { done, outer }
+    }
+}
+
+impl Drop for Helped<'_> {
+    fn drop(&mut self) {
+        HELPED.set(self.outer);
+        self.done.store(true, Ordering::Release);
+    }
+}
+
+thread_local! {
+    /// Whether an [`on_worker`] helper is polling for this thread's joins.
+    static HELPED: Cell<bool> = const { Cell::new(false) };
 }
 
 /// `out ← inp · W` with `inp` m × k and `out` m × n row-major (m ≤ [`FEW_ROWS`]), and W
@@ -259,5 +312,23 @@ mod tests {
             out.iter().map(|x| x.to_bits()).collect::<Vec<_>>()
         };
         assert_eq!(run(1), run(2));
+    }
+
+    #[test]
+    fn on_worker_nests_and_ends_when_its_closure_panics() {
+        for threads in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            let nested = pool.install(|| on_worker(|| on_worker(|| 6 * 7)));
+            assert_eq!(nested, 42);
+            let caught = pool
+                .install(|| std::panic::catch_unwind(|| on_worker(|| panic!("inside on_worker"))));
+            assert!(caught.is_err());
+            // The helper was released: later calls on the same pool still run.
+            assert_eq!(pool.install(|| on_worker(|| 1)), 1);
+            assert!(!pool.install(|| HELPED.get()));
+        }
     }
 }
