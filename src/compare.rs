@@ -390,12 +390,16 @@ pub fn trial_key(method: MethodKind, settings: &CompareSettings, pre: Preprocess
     let own = match method {
         MethodKind::Ode => settings.ode.to_toml(),
         MethodKind::SdsEfRelease => format!(
-            "{:?}; points_per_demo = {}",
-            settings.sdsef_release.config, settings.sdsef_release.points_per_demo
+            "{:?}; points_per_demo = {}; numerics = {}",
+            settings.sdsef_release.config,
+            settings.sdsef_release.points_per_demo,
+            baselines::SDSEF_NUMERICS
         ),
         MethodKind::SdsEf => format!(
-            "{:?}; points_per_demo = {}",
-            settings.sdsef, settings.sdsef_points_per_demo
+            "{:?}; points_per_demo = {}; numerics = {}",
+            settings.sdsef,
+            settings.sdsef_points_per_demo,
+            baselines::SDSEF_NUMERICS
         ),
         MethodKind::Dmp => format!("{:?}", settings.dmp),
     };

@@ -396,10 +396,11 @@ impl DiffeoDs {
 
     /// f at a batch of points (n × d row-major).
     ///
-    /// The `Variational`, `Tangent` and `BackwardJacobian` modes evaluate [`BATCH_CHUNK`]
-    /// points per solve (one matrix product per layer and stage for all of them), with chunks
-    /// spread over rayon's threads; the chunking is fixed, so results do not depend on the
-    /// thread count. `Autograd` goes point by point.
+    /// The `Variational`, `Tangent` and `BackwardJacobian` modes evaluate
+    /// [`DiffeoDs::batch_chunk`] points per solve (one matrix product per layer and stage for
+    /// all of them), with chunks spread over rayon's threads; the chunking depends on the
+    /// network only, so results do not depend on the thread count. `Autograd` goes point by
+    /// point.
     ///
     /// # Errors
     /// As [`DiffeoDs::velocity`], for the first failing point.
@@ -407,7 +408,7 @@ impl DiffeoDs {
         let d = self.dim();
         check_batch(xs, d)?;
         let mut out = vec![0.0; xs.len()];
-        let chunk = BATCH_CHUNK * d;
+        let chunk = self.batch_chunk() * d;
         let results: Vec<Result<(), DsError>> = xs
             .par_chunks(chunk)
             .zip(out.par_chunks_mut(chunk))
@@ -420,7 +421,25 @@ impl DiffeoDs {
         Ok(out)
     }
 
-    /// f at the points of `xs` (at most [`BATCH_CHUNK`] of them) into `out` with a reused
+    /// Points per batched solve: [`BATCH_CHUNK`] for networks up to 64 wide, fewer for wider
+    /// ones (in proportion, at least 16), so that a chunk's activations take the same memory
+    /// and a batch of a wide network still spreads over the threads (ResNet 10 × 512: 32
+    /// points, a batch of 100 in four chunks instead of one).
+    ///
+    /// ```
+    /// # use diffeo_ds::{BATCH_CHUNK, DiffeoDs, Flow, Integration, LatentDynamics};
+    /// # use diffeo_ds::neural_field::{Activation, Network, NetworkSpec};
+    /// let net = Network::new(NetworkSpec::mlp(2, 3, 64, Activation::Tanh)).unwrap();
+    /// let flow = Flow::new(net, Integration::default()).unwrap();
+    /// let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+    /// assert_eq!(ds.batch_chunk(), BATCH_CHUNK);
+    /// ```
+    pub fn batch_chunk(&self) -> usize {
+        let width = self.flow.field().max_width().max(1);
+        (BATCH_CHUNK * CHUNK_REFERENCE_WIDTH / width).clamp(MIN_BATCH_CHUNK, BATCH_CHUNK)
+    }
+
+    /// f at the points of `xs` (at most [`DiffeoDs::batch_chunk`] of them) into `out` with a reused
     /// workspace: one batched solve, or, when it fails, point by point to name the failing
     /// point.
     pub(crate) fn velocities_with(
@@ -555,6 +574,12 @@ impl DiffeoDs {
 /// Points per batched solve in [`DiffeoDs::velocities`]: enough rows for efficient matrix
 /// products, few enough that a chunk's activations stay in cache.
 pub const BATCH_CHUNK: usize = 256;
+
+/// The layer width up to which a batch is cut into [`BATCH_CHUNK`] points per solve.
+const CHUNK_REFERENCE_WIDTH: usize = 64;
+
+/// The fewest points per batched solve (see [`DiffeoDs::batch_chunk`]).
+const MIN_BATCH_CHUNK: usize = 16;
 
 /// Appends d blocks of `b` rows each to a block-major state; block i holds eᵢ in every row.
 fn push_unit_blocks(state: &mut Vec<f64>, b: usize, d: usize) {

@@ -2,7 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::ds::{BATCH_CHUNK, DiffeoDs, JacobianMode};
+use crate::ds::{DiffeoDs, JacobianMode};
 use ode_solvers::{FixedStepper, Method};
 
 use crate::DsError;
@@ -163,7 +163,7 @@ impl DiffeoDs {
 
     /// Rollouts from many starts at once (n × d row-major `starts`), advanced in lockstep so
     /// that every time step evaluates f for all running starts in batched solves (one per
-    /// chunk of [`BATCH_CHUNK`] starts). Each start stops on its own once inside the stop
+    /// chunk of [`DiffeoDs::batch_chunk`] starts). Each start stops on its own once inside the stop
     /// radius.
     /// The result equals [`DiffeoDs::rollout`] per start to rounding.
     ///
@@ -214,7 +214,7 @@ impl DiffeoDs {
                     if failure.is_some() {
                         return;
                     }
-                    let chunk = BATCH_CHUNK * d;
+                    let chunk = self.batch_chunk() * d;
                     for (xc, oc) in xs.chunks(chunk).zip(dx.chunks_mut(chunk)) {
                         if let Err(e) = self.velocities_with(xc, config.mode, oc, &mut ws) {
                             failure = Some(e);

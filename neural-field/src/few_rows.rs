@@ -229,7 +229,7 @@ const DOT_LANES: usize = 8;
 
 /// Σ xᵢ yᵢ over [`DOT_LANES`] interleaved partial sums, added pairwise at the end: a fixed
 /// order, so the result does not depend on where the slices sit in memory.
-fn dot(x: &[f64], y: &[f64]) -> f64 {
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     let mut acc = [0.0; DOT_LANES];
     let (xc, yc) = (x.chunks_exact(DOT_LANES), y.chunks_exact(DOT_LANES));
     let tail: f64 = xc

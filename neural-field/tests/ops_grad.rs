@@ -112,6 +112,43 @@ proptest! {
     }
 
     #[test]
+    fn fused_hidden_layer_matches_the_unfused_chain(r in 1usize..4, m in 1usize..4, h in 1usize..20, p in 1usize..4, blocks in 1usize..4, seed in any::<u64>()) {
+        let mut g = rng(seed);
+        let u = random_matrix(&mut g, r * blocks, m, -2.0, 2.0);
+        let a = random_matrix(&mut g, m, h, -2.0, 2.0);
+        let b = random_matrix(&mut g, 1, h, -2.0, 2.0);
+        let w = random_matrix(&mut g, h, p, -2.0, 2.0);
+        let inputs = [u, a, b, w];
+        for act in ACTS {
+            let e = check_op_gradient(&inputs, seed, &move |t, v| t.hidden_layer_jvp(v[0], v[1], v[2], act, v[3], r));
+            prop_assert!(e <= TOL, "{act:?}: relative error {e:e}");
+            // Value and every input's gradient equal those of linear → activation_jvp → matmul.
+            let run = |fused: bool| {
+                let mut t = Tape::new();
+                let v: Vec<Var> = inputs.iter().map(|x| t.leaf(x.clone())).collect();
+                let out = if fused {
+                    t.hidden_layer_jvp(v[0], v[1], v[2], act, v[3], r)
+                } else {
+                    let z = t.linear(v[0], v[1], v[2], r);
+                    let s = t.activation_jvp(z, act, r);
+                    t.matmul(s, v[3])
+                };
+                let sq = t.square(out);
+                let loss = t.sum(sq);
+                let grads = t.backward(loss);
+                let mut all = t.value(out).as_slice().to_vec();
+                for x in &v {
+                    all.extend_from_slice(grads.get_or_zeros(*x).as_slice());
+                }
+                all
+            };
+            for (x, y) in run(true).iter().zip(run(false)) {
+                prop_assert!((x - y).abs() <= 1e-12 * (1.0 + y.abs()), "{act:?}: {x} against {y}");
+            }
+        }
+    }
+
+    #[test]
     fn per_row_small_matrix_ops(b in 1usize..4, d in 1usize..8, seed in any::<u64>()) {
         let a = well_conditioned(seed, b, d);
         let x = random_matrix(&mut rng(seed ^ 7), b, d, -2.0, 2.0);

@@ -56,6 +56,13 @@ mod training;
 
 pub use training::{FitReport, TrainingData, fit_sdsef};
 
+/// Revision of SDS-EF's arithmetic, bumped by every change that moves its results in the last
+/// bits (not by changes of speed alone), so that saved benchmark trials of an older revision
+/// are recomputed rather than mixed with new ones. 1: libm's sin/cos and unfused coupling nets
+/// (to 2026-12-17); 2: the polynomial sin/cos and the fused hidden layer
+/// ([`neural_field::Tape::hidden_layer_jvp`]).
+pub const SDSEF_NUMERICS: u32 = 2;
+
 /// Architecture and training settings of SDS-EF. The defaults are the official release's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SdsEfConfig {
@@ -302,7 +309,7 @@ impl SdsEf {
         }
         for q in 0..f {
             let z: f64 = ph[q] + (0..d).map(|j| om[q * d + j] * u[j]).sum::<f64>();
-            let (a, da) = z.sin_cos();
+            let (a, da) = Activation::Sin.value_d1(z);
             for i in 0..d {
                 let wi = w[q * d + i] * (1.0 - self.mask(block, i));
                 out[i] += wi * a;

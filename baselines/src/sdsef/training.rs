@@ -100,9 +100,7 @@ impl SdsEf {
                 let net = 2 * k + which;
                 let omega_t = tape.constant(Matrix::from_slice(f, d, &self.omega[net]).transpose());
                 let phase = tape.constant(Matrix::from_slice(1, f, &self.phase[net]));
-                let z = tape.linear(u, omega_t, phase, r);
-                let a = tape.activation_jvp(z, Activation::Sin, r);
-                let o = tape.matmul(a, leaves[net]);
+                let o = tape.hidden_layer_jvp(u, omega_t, phase, Activation::Sin, leaves[net], r);
                 *out = tape.mul_row(o, om);
             }
             let [so, to] = outs;

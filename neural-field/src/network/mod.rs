@@ -160,6 +160,11 @@ impl Network {
         self.spec.input_dim
     }
 
+    /// The widest layer (its larger side): what sets the size of the activations per row.
+    pub fn max_width(&self) -> usize {
+        self.max_width
+    }
+
     /// Output dimension p (d for a velocity field).
     pub fn output_dim(&self) -> usize {
         self.spec.outputs()

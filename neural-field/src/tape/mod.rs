@@ -10,6 +10,7 @@ use thiserror::Error;
 mod activation;
 mod broadcast;
 mod elementwise;
+mod hidden;
 mod linear;
 mod per_row;
 mod reduce;
@@ -120,6 +121,16 @@ enum Op {
         w: Var,
         b: Var,
         rows: usize,
+    },
+    /// `zs` holds the pre-activations of the primal rows (`rows × h`) when a gradient is needed.
+    HiddenJvp {
+        u: Var,
+        a: Var,
+        b: Var,
+        w: Var,
+        act: Activation,
+        rows: usize,
+        zs: Matrix,
     },
     Unary(Var, Unary),
     Sum(Var),
@@ -406,6 +417,7 @@ impl Tape {
             Op::Act(..) | Op::ActDeriv(..) | Op::ActJvp { .. } => {
                 self.backprop_activation(i, g, grads)
             }
+            Op::HiddenJvp { .. } => self.backprop_hidden(i, g, grads),
             Op::Sum(..)
             | Op::Mean(..)
             | Op::RowSum(..)
