@@ -247,17 +247,20 @@ impl Network {
                     act: has_act,
                 } => {
                     let tw = self.tensors[w];
-                    self.affine_rows(&cur[..m * width], m, b, w, bias, &mut next[..m * tw.cols]);
+                    let out = &mut next[..m * tw.cols];
+                    self.product_rows(&cur[..m * width], m, w, out);
                     if has_act {
-                        act_jvp_in_place(&mut next[..m * tw.cols], b * tw.cols, act, derivs);
+                        bias_act_jvp(out, b, self.tensor(bias), act, derivs);
+                    } else {
+                        add_bias_rows(out, b, self.tensor(bias));
                     }
                     width = tw.cols;
                     std::mem::swap(cur, next);
                 }
                 Layer::Residual { w, b: bias } => {
                     let n = m * width;
-                    self.affine_rows(&cur[..n], m, b, w, bias, &mut next[..n]);
-                    act_jvp_in_place(&mut next[..n], b * width, act, derivs);
+                    self.product_rows(&cur[..n], m, w, &mut next[..n]);
+                    bias_act_jvp(&mut next[..n], b, self.tensor(bias), act, derivs);
                     cur[..n]
                         .iter_mut()
                         .zip(&next[..n])
@@ -278,8 +281,8 @@ impl Network {
                             row.iter_mut().zip(be).for_each(|(x, bb)| *x += bb);
                         }
                     }
-                    self.affine_rows(&tmp[..n], m, b, w, bias, &mut next[..n]);
-                    act_jvp_in_place(&mut next[..n], b * width, act, derivs);
+                    self.product_rows(&tmp[..n], m, w, &mut next[..n]);
+                    bias_act_jvp(&mut next[..n], b, self.tensor(bias), act, derivs);
                     cur[..n]
                         .iter_mut()
                         .zip(&next[..n])
@@ -289,38 +292,53 @@ impl Network {
         }
     }
 
-    /// `out = inp · W` (m rows) and the bias on the first `b` rows.
-    fn affine_rows(&self, inp: &[f64], m: usize, b: usize, w: usize, bias: usize, out: &mut [f64]) {
+    /// `out = inp · W` (m rows), the bias left to the caller (fused with the activation).
+    fn product_rows(&self, inp: &[f64], m: usize, w: usize, out: &mut [f64]) {
         let tw = self.tensors[w];
-        let wv = self.tensor(w);
         if m <= FEW_ROWS {
             let panels = &self.panels[tw.offset..tw.offset + tw.len()];
             matmul_few_rows(inp, m, tw.rows, panels, tw.cols, out);
         } else {
             let a = faer::MatRef::from_row_major_slice(inp, m, tw.rows);
-            let wm = faer::MatRef::from_row_major_slice(wv, tw.rows, tw.cols);
+            let wm = faer::MatRef::from_row_major_slice(self.tensor(w), tw.rows, tw.cols);
             let o = faer::MatMut::from_row_major_slice_mut(out, m, tw.cols);
             faer::linalg::matmul::matmul(o, Accum::Replace, a, wm, 1.0, faer::Par::Seq);
             crate::matrix::clear_upper_vector_state();
         }
-        let bv = self.tensor(bias);
-        for row in out[..b * tw.cols].chunks_exact_mut(tw.cols) {
-            row.iter_mut().zip(bv).for_each(|(x, y)| *x += y);
-        }
     }
 }
 
-/// In place on `(1+k)` stacked blocks of `bn` entries: block 0 ← σ(Z), block i ← σ′(Z) ⊙ Żᵢ.
-fn act_jvp_in_place(buf: &mut [f64], bn: usize, act: Activation, d1: &mut Vec<f64>) {
-    let (head, tail) = buf.split_at_mut(bn);
+/// Adds `bias` (n entries) to each of the first `b` rows of `buf` (rows of n).
+fn add_bias_rows(buf: &mut [f64], b: usize, bias: &[f64]) {
+    for row in buf[..b * bias.len()].chunks_exact_mut(bias.len()) {
+        row.iter_mut().zip(bias).for_each(|(x, y)| *x += y);
+    }
+}
+
+/// One pass per primal row over a `(1 + k)` × b-row stack of pre-activations (rows of n =
+/// `bias.len()`): the bias and σ on primal row r, then σ′ of that row on row r of each tangent
+/// block (block 0 ← σ(Z + bias), block i ← σ′(Z + bias) ⊙ Żᵢ). The same arithmetic as adding the
+/// bias, then σ, then the tangents in separate sweeps, with each row's σ′ still in cache.
+fn bias_act_jvp(buf: &mut [f64], b: usize, bias: &[f64], act: Activation, d1: &mut Vec<f64>) {
+    let n = bias.len();
+    let (head, tail) = buf.split_at_mut(b * n);
     if tail.is_empty() {
-        act.apply(head);
+        for row in head.chunks_exact_mut(n) {
+            row.iter_mut().zip(bias).for_each(|(x, y)| *x += y);
+            act.apply(row);
+        }
         return;
     }
-    d1.resize(bn, 0.0);
-    act.apply_d1(head, d1);
-    for blk in tail.chunks_exact_mut(bn) {
-        blk.iter_mut().zip(d1.iter()).for_each(|(a, d)| *a *= d);
+    d1.resize(n, 0.0);
+    for (r, row) in head.chunks_exact_mut(n).enumerate() {
+        row.iter_mut().zip(bias).for_each(|(x, y)| *x += y);
+        act.apply_d1(row, &mut d1[..n]);
+        for blk in tail.chunks_exact_mut(b * n) {
+            blk[r * n..(r + 1) * n]
+                .iter_mut()
+                .zip(d1.iter())
+                .for_each(|(a, d)| *a *= d);
+        }
     }
 }
 
