@@ -6,7 +6,7 @@ use lasa_data::{DemoSplit, Shape, load, parse_mat};
 use std::hint::black_box;
 
 fn loading(c: &mut Criterion) {
-    let bytes = std::fs::read(lasa_data::bundled_dir().join("Sshape.mat")).unwrap();
+    let bytes = std::fs::read(lasa_data::bundled_path(lasa_data::Shape::Sshape)).unwrap();
     c.bench_function("load_Sshape", |b| b.iter(|| load(black_box(Shape::Sshape))));
     c.bench_function("parse_Sshape_in_memory", |b| {
         b.iter(|| parse_mat(black_box(&bytes), Shape::Sshape, "Sshape.mat"))

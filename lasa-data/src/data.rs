@@ -79,31 +79,44 @@ pub struct ShapeData {
     pub demos: Vec<Demo>,
 }
 
-/// The data directory bundled with this crate (`lasa-data/data`, the 30 original files).
-pub fn bundled_dir() -> PathBuf {
-    PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/data"))
+/// The bundled copy of `shape`'s file: the original `.mat`, held by `odemorph-lasa-files-a`
+/// (LASA indices 1–15) or `odemorph-lasa-files-b` (16–30).
+///
+/// ```
+/// use lasa_data::{Shape, bundled_path};
+/// assert!(bundled_path(Shape::Sshape).ends_with("Sshape.mat"));
+/// assert!(bundled_path(Shape::Angle).is_file() && bundled_path(Shape::MultiModels4).is_file());
+/// ```
+pub fn bundled_path(shape: Shape) -> PathBuf {
+    let dir = if shape.index() <= lasa_files_a::NAMES.len() {
+        lasa_files_a::dir()
+    } else {
+        lasa_files_b::dir()
+    };
+    dir.join(shape.file_name())
 }
 
-/// The directory [`load`] reads: `$LASA_DIR` if set and non-empty, else [`bundled_dir`].
-pub fn data_dir() -> PathBuf {
-    dir_from_env(std::env::var_os(LASA_DIR_ENV))
+/// The file [`load`] reads for `shape`: `$LASA_DIR/<name>.mat` if `LASA_DIR` is set and
+/// non-empty, else [`bundled_path`].
+pub fn data_path(shape: Shape) -> PathBuf {
+    path_from_env(std::env::var_os(LASA_DIR_ENV), shape)
 }
 
-/// The directory named by the value of `LASA_DIR` (if any and non-empty), else the bundled one.
-fn dir_from_env(value: Option<std::ffi::OsString>) -> PathBuf {
+/// `<value>/<name>.mat` for a set, non-empty `LASA_DIR` value, else the bundled file.
+fn path_from_env(value: Option<std::ffi::OsString>, shape: Shape) -> PathBuf {
     match value {
-        Some(dir) if !dir.is_empty() => PathBuf::from(dir),
-        _ => bundled_dir(),
+        Some(dir) if !dir.is_empty() => PathBuf::from(dir).join(shape.file_name()),
+        _ => bundled_path(shape),
     }
 }
 
-/// Loads one shape from [`data_dir`] (the bundled copy unless `LASA_DIR` is set).
+/// Loads one shape from [`data_path`] (the bundled copy unless `LASA_DIR` is set).
 ///
 /// # Errors
 /// [`LasaError::Io`] if the file is missing or unreadable, [`LasaError::NotMat5`] if it is not
 /// a readable MAT v5 file, [`LasaError::Layout`] if it does not hold LASA data.
 pub fn load(shape: Shape) -> Result<ShapeData, LasaError> {
-    load_from(data_dir(), shape)
+    load_file(data_path(shape), shape)
 }
 
 /// Loads one shape from `<dir>/<name>.mat`.
@@ -139,7 +152,7 @@ pub fn parse_mat(
     mat5::parse(bytes, shape, path.as_ref())
 }
 
-/// Loads all 30 shapes from [`data_dir`], in index order.
+/// Loads all 30 shapes from their [`data_path`]s, in index order.
 ///
 /// # Errors
 /// The first error of [`load`].
@@ -153,9 +166,23 @@ mod tests {
 
     #[test]
     fn lasa_dir_overrides_the_bundled_copy() {
-        assert_eq!(dir_from_env(None), bundled_dir());
-        assert_eq!(dir_from_env(Some("".into())), bundled_dir());
-        assert_eq!(dir_from_env(Some("/x/y".into())), PathBuf::from("/x/y"));
-        assert!(bundled_dir().join("Sshape.mat").is_file());
+        for shape in Shape::ALL {
+            let bundled = bundled_path(shape);
+            assert!(bundled.is_file(), "{}", bundled.display());
+            assert_eq!(path_from_env(None, shape), bundled);
+            assert_eq!(path_from_env(Some("".into()), shape), bundled);
+            assert_eq!(
+                path_from_env(Some("/x/y".into()), shape),
+                PathBuf::from("/x/y").join(shape.file_name())
+            );
+        }
+        // Each half holds exactly its 15 files, in LASA order.
+        let names: Vec<&str> = lasa_files_a::NAMES
+            .iter()
+            .chain(&lasa_files_b::NAMES)
+            .copied()
+            .collect();
+        let expected: Vec<&str> = Shape::ALL.iter().map(|s| s.name()).collect();
+        assert_eq!(names, expected);
     }
 }

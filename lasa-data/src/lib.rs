@@ -7,7 +7,7 @@ mod preprocess;
 mod shape;
 
 pub use data::{
-    Demo, LASA_DIR_ENV, ShapeData, bundled_dir, data_dir, load, load_all, load_file, load_from,
+    Demo, LASA_DIR_ENV, ShapeData, bundled_path, data_path, load, load_all, load_file, load_from,
     parse_mat,
 };
 pub use error::LasaError;

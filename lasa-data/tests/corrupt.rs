@@ -12,7 +12,7 @@ const LABEL: &str = "corrupt/Sshape.mat";
 
 fn original_bytes() -> &'static [u8] {
     static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
-    BYTES.get_or_init(|| std::fs::read(lasa_data::bundled_dir().join("Sshape.mat")).unwrap())
+    BYTES.get_or_init(|| std::fs::read(lasa_data::bundled_path(lasa_data::Shape::Sshape)).unwrap())
 }
 
 fn original_data() -> &'static ShapeData {
@@ -103,7 +103,7 @@ fn every_bit_of_the_first_compressed_stream_is_checked() {
 
 #[test]
 fn not_a_mat_file() {
-    let readme = std::fs::read(lasa_data::bundled_dir().join("README.md")).unwrap();
+    let readme = std::fs::read(lasa_files_a::dir().join("README.md")).unwrap();
     assert_not_mat5(&readme);
     assert_not_mat5(&[]);
     let mut v73 = original_bytes().to_vec();

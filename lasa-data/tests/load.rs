@@ -81,7 +81,10 @@ fn the_shape_dt_is_the_mean_demo_dt() {
 
 #[test]
 fn explicit_directory_and_missing_file() {
-    let dir = lasa_data::bundled_dir();
+    let dir = lasa_data::bundled_path(Shape::Worm)
+        .parent()
+        .unwrap()
+        .to_owned();
     let a = load_from(&dir, Shape::Worm).unwrap();
     assert_eq!(a.shape, Shape::Worm);
     let err = load_from("/nonexistent/lasa", Shape::Worm).unwrap_err();

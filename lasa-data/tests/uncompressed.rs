@@ -11,7 +11,7 @@ use proptest::prelude::*;
 fn uncompressed() -> &'static [u8] {
     static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
     BYTES.get_or_init(|| {
-        let b = std::fs::read(lasa_data::bundled_dir().join("Sshape.mat")).unwrap();
+        let b = std::fs::read(lasa_data::bundled_path(lasa_data::Shape::Sshape)).unwrap();
         let mut out = b[..128].to_vec();
         let mut off = 128;
         while off < b.len() {
