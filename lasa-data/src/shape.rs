@@ -53,40 +53,6 @@ pub enum Shape {
     MultiModels4,
 }
 
-/// File stems in index order (`NAMES[i]` is the shape with index `i + 1`).
-const NAMES: [&str; 30] = [
-    "Angle",
-    "BendedLine",
-    "CShape",
-    "GShape",
-    "heee",
-    "JShape",
-    "Khamesh",
-    "LShape",
-    "NShape",
-    "PShape",
-    "RShape",
-    "Saeghe",
-    "Sharpc",
-    "Sine",
-    "Snake",
-    "Spoon",
-    "Sshape",
-    "Trapezoid",
-    "Worm",
-    "WShape",
-    "Zshape",
-    "JShape_2",
-    "Leaf_1",
-    "Leaf_2",
-    "DoubleBendedLine",
-    "Line",
-    "Multi_Models_1",
-    "Multi_Models_2",
-    "Multi_Models_3",
-    "Multi_Models_4",
-];
-
 impl Shape {
     /// All 30 shapes in index order (`ALL[i].index() == i + 1`).
     pub const ALL: [Shape; 30] = [
@@ -124,7 +90,12 @@ impl Shape {
 
     /// The dataset's name for the shape, which is also the stem of its `.mat` file.
     pub fn name(self) -> &'static str {
-        NAMES[self as usize]
+        // The data crates list their files in index order: 1–15 in `a`, 16–30 in `b`.
+        let i = self as usize;
+        match lasa_files_a::NAMES.get(i) {
+            Some(name) => name,
+            None => lasa_files_b::NAMES[i - lasa_files_a::NAMES.len()],
+        }
     }
 
     /// The file name of the shape's original data (`"<name>.mat"`).
@@ -157,9 +128,14 @@ impl fmt::Display for Shape {
     }
 }
 
+/// The 30 names in index order.
+fn all_names() -> Vec<&'static str> {
+    Shape::ALL.iter().map(|s| s.name()).collect()
+}
+
 /// A string that names no LASA shape. Its message lists the valid names.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{name:?} is not a LASA shape; valid names are: {}", NAMES.join(", "))]
+#[error("{name:?} is not a LASA shape; valid names are: {}", all_names().join(", "))]
 pub struct ParseShapeError {
     /// The string that failed to parse.
     pub name: String,
@@ -176,10 +152,9 @@ impl FromStr for Shape {
             .get(trimmed.len().saturating_sub(4)..)
             .filter(|ext| ext.eq_ignore_ascii_case(".mat"))
             .map_or(trimmed, |_| &trimmed[..trimmed.len() - 4]);
-        NAMES
-            .iter()
-            .position(|n| n.eq_ignore_ascii_case(stem))
-            .map(|i| Shape::ALL[i])
+        Shape::ALL
+            .into_iter()
+            .find(|shape| shape.name().eq_ignore_ascii_case(stem))
             .ok_or_else(|| ParseShapeError { name: s.to_owned() })
     }
 }
