@@ -10,7 +10,7 @@ use crate::compare::{MethodKind, Preprocessing, Protocol, Trial};
 use crate::csv_table::CsvTable;
 use crate::pipeline::DemoMetrics;
 use crate::plot::{BoxChart, BoxFigure, BoxGroup};
-use crate::stats::mean_std;
+use crate::stats::{mean_std, quartiles};
 
 /// Reads one metric out of [`DemoMetrics`].
 pub type Metric = fn(&DemoMetrics) -> f64;
@@ -154,8 +154,10 @@ pub fn protocol_table(
         md.push_str(
             "Relative change of the ODE method's overall mean against each baseline, \
              (ODE − baseline) / baseline, over the shapes both completed, each shape's mean \
-             taken over its seeds (negative: ODE lower, i.e. better), and on how many of those \
-             shapes the ODE method's mean is the lower one:\n\n| ODE vs |",
+             taken over its seeds (negative: ODE lower, i.e. better), on how many of those \
+             shapes the ODE method's mean is the lower one, and the median over those shapes of \
+             the ratio ODE / baseline (robust to a few shapes where one method fails):\n\n\
+             | ODE vs |",
         );
         for (name, _) in METRICS {
             let _ = write!(md, " {name} |");
@@ -176,9 +178,11 @@ pub fn protocol_table(
                 let theirs = per_shape(b, &both, f);
                 let wins = ours.iter().zip(&theirs).filter(|(o, t)| o < t).count();
                 let (o, t) = (mean_std(&ours).0, mean_std(&theirs).0);
+                let ratios: Vec<f64> = ours.iter().zip(&theirs).map(|(o, t)| o / t).collect();
+                let median = quartiles(&ratios).map_or(f64::NAN, |q| q[2]);
                 let _ = write!(
                     md,
-                    " {:+.1} % (lower on {wins}/{}) |",
+                    " {:+.1} % (lower on {wins}/{}; median ratio {median:.2}) |",
                     100.0 * (o - t) / t,
                     both.len()
                 );
@@ -470,7 +474,7 @@ mod tests {
             "{md}"
         );
         assert!(
-            md.contains("| DMP | -50.0 % (lower on 1/1) | -50.0 % (lower on 1/1) |"),
+            md.contains("| DMP | -50.0 % (lower on 1/1; median ratio 0.50) | -50.0 % (lower on 1/1; median ratio 0.50) |"),
             "{md}"
         );
         assert!(
@@ -508,7 +512,10 @@ mod tests {
             md.contains("| **all 2 shapes** | **3.50e0** ± 1.5e0 | **7.00e0** ± 3.0e0 |"),
             "{md}"
         );
-        // (3.5 − 7) / 7, lower on both shapes.
-        assert!(md.contains("| DMP | -50.0 % (lower on 2/2) |"), "{md}");
+        // (3.5 − 7) / 7, lower on both shapes, each shape at half the baseline.
+        assert!(
+            md.contains("| DMP | -50.0 % (lower on 2/2; median ratio 0.50) |"),
+            "{md}"
+        );
     }
 }

@@ -342,7 +342,11 @@ fn the_release_variant_of_sdsef_trains_on_its_own_density_and_schedule() {
     );
     assert_eq!(run(&settings, MethodKind::SdsEf).to_bits(), short.to_bits());
     let key = |m| trial_key(m, &settings, Preprocessing::Project);
-    assert!(key(MethodKind::SdsEfRelease).ends_with("points_per_demo = 14"));
+    assert!(key(MethodKind::SdsEfRelease).contains("; points_per_demo = 14;"));
+    // The arithmetic's revision is part of the key: trials of another revision are recomputed.
+    let revision = format!("; numerics = {}", baselines::SDSEF_NUMERICS);
+    assert!(key(MethodKind::SdsEfRelease).ends_with(&revision));
+    assert!(key(MethodKind::SdsEf).ends_with(&revision));
     assert_ne!(key(MethodKind::SdsEfRelease), key(MethodKind::SdsEf));
 }
 
