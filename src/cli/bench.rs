@@ -83,6 +83,11 @@ pub struct BenchArgs {
     /// made in several sittings or output directories; implies `--resume`).
     #[arg(long)]
     report_only: bool,
+    /// Other output directories whose saved trials (`DIR/trials/`) are reused, read-only, for
+    /// jobs that have none in `OUT/trials/` with the same settings: e.g. the ODE method's seeds
+    /// from one run beside a baseline run in another (`--reuse-from results/compare3`).
+    #[arg(long, value_delimiter = ',')]
+    reuse_from: Vec<PathBuf>,
     #[command(flatten)]
     flags: TrainFlags,
 }
@@ -165,9 +170,13 @@ pub fn run(args: &BenchArgs) -> Result<()> {
                 bench.shape.name()
             );
             let key = compare::trial_key(method, &settings, preprocessing);
-            let saved = trial_dir.join(format!("{name}.json"));
+            let file = format!("{name}.json");
+            let saved = trial_dir.join(&file);
             let reuse = args.resume || args.report_only;
-            let trial = match compare::load_trial(&saved, &key).filter(|_| reuse) {
+            let found = std::iter::once(saved.clone())
+                .chain(args.reuse_from.iter().map(|d| d.join("trials").join(&file)))
+                .find_map(|path| compare::load_trial(&path, &key));
+            let trial = match found.filter(|_| reuse) {
                 Some(trial) => trial,
                 None if args.report_only => {
                     return Ok(Err(MissingJob {

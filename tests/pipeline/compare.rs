@@ -467,6 +467,45 @@ fn report_only_trains_nothing_and_lists_the_jobs_without_a_saved_trial() {
     );
 }
 
+#[test]
+fn reuse_from_reads_another_runs_trials_without_copying_them() {
+    let (ode_dir, base_dir) = (scratch("compare-reuse-ode"), scratch("compare-reuse-dmp"));
+    let ode_only = ["--methods", "ode", "--protocols", "reproduction"];
+    tiny_bench(&ode_dir, &ode_only);
+    let ode = mse_of(&ode_dir, "ode");
+    let saved = ode_dir
+        .join("trials")
+        .join("reproduction-ode-Line-seed0.json");
+    let before = std::fs::metadata(&saved).unwrap().modified().unwrap();
+    // A DMP run in another directory reports the ODE trial of the first without training it.
+    let reuse = ["--reuse-from", ode_dir.to_str().unwrap()];
+    let both = [
+        "--methods",
+        "ode,dmp",
+        "--protocols",
+        "reproduction",
+        "--report-only",
+    ];
+    std::fs::create_dir_all(&base_dir).unwrap();
+    tiny_bench(&base_dir, &[&both[..], &reuse[..]].concat());
+    assert_eq!(mse_of(&base_dir, "ode"), ode);
+    assert!(
+        !base_dir
+            .join("trials/reproduction-ode-Line-seed0.json")
+            .exists()
+    );
+    assert_eq!(
+        std::fs::metadata(&saved).unwrap().modified().unwrap(),
+        before
+    );
+    // A trial saved with other settings is not reused from there either.
+    tiny_bench(
+        &base_dir,
+        &[&both[..], &reuse[..], &["--lr", "0.5"]].concat(),
+    );
+    assert!(mse_of(&base_dir, "ode").is_empty());
+}
+
 /// An ODE training stopped by Ctrl-C (the stop flag) is an error, not a finished trial that
 /// `lasa-bench` would save and reuse on `--resume`.
 #[test]
