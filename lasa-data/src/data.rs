@@ -79,16 +79,37 @@ pub struct ShapeData {
     pub demos: Vec<Demo>,
 }
 
-/// The bundled copy of `shape`'s file: the original `.mat`, held by `odemorph-lasa-files-a`
-/// (LASA indices 1–15) or `odemorph-lasa-files-b` (16–30).
+/// The bundled file of `shape`: (file stem, bytes) from `odemorph-lasa-files-a` (LASA
+/// indices 1–15) or `odemorph-lasa-files-b` (16–30), which list their files in index order.
+pub(crate) fn bundled_file(shape: Shape) -> (&'static str, &'static [u8]) {
+    let i = shape as usize;
+    match lasa_files_a::FILES.get(i) {
+        Some(file) => *file,
+        None => lasa_files_b::FILES[i - lasa_files_a::FILES.len()],
+    }
+}
+
+/// The bytes of `shape`'s original `.mat` file, compiled into the binary (a program built from
+/// this crate needs no data files at run time).
+///
+/// ```
+/// use lasa_data::{Shape, bundled_bytes, parse_mat};
+/// let data = parse_mat(bundled_bytes(Shape::Sshape), Shape::Sshape, "Sshape.mat").unwrap();
+/// assert_eq!(data.demos.len(), 7);
+/// ```
+pub fn bundled_bytes(shape: Shape) -> &'static [u8] {
+    bundled_file(shape).1
+}
+
+/// Where the bundled copy of `shape`'s file sits in the data crates' source trees (the file
+/// [`bundled_bytes`] holds; [`load`] does not read it).
 ///
 /// ```
 /// use lasa_data::{Shape, bundled_path};
 /// assert!(bundled_path(Shape::Sshape).ends_with("Sshape.mat"));
-/// assert!(bundled_path(Shape::Angle).is_file() && bundled_path(Shape::MultiModels4).is_file());
 /// ```
 pub fn bundled_path(shape: Shape) -> PathBuf {
-    let dir = if shape.index() <= lasa_files_a::NAMES.len() {
+    let dir = if (shape as usize) < lasa_files_a::FILES.len() {
         lasa_files_a::dir()
     } else {
         lasa_files_b::dir()
@@ -96,27 +117,27 @@ pub fn bundled_path(shape: Shape) -> PathBuf {
     dir.join(shape.file_name())
 }
 
-/// The file [`load`] reads for `shape`: `$LASA_DIR/<name>.mat` if `LASA_DIR` is set and
-/// non-empty, else [`bundled_path`].
-pub fn data_path(shape: Shape) -> PathBuf {
-    path_from_env(std::env::var_os(LASA_DIR_ENV), shape)
+/// The folder named by `LASA_DIR`, if set and non-empty.
+fn lasa_dir() -> Option<PathBuf> {
+    dir_from_env(std::env::var_os(LASA_DIR_ENV))
 }
 
-/// `<value>/<name>.mat` for a set, non-empty `LASA_DIR` value, else the bundled file.
-fn path_from_env(value: Option<std::ffi::OsString>, shape: Shape) -> PathBuf {
-    match value {
-        Some(dir) if !dir.is_empty() => PathBuf::from(dir).join(shape.file_name()),
-        _ => bundled_path(shape),
-    }
+/// The folder named by a value of `LASA_DIR`: none when unset or empty.
+fn dir_from_env(value: Option<std::ffi::OsString>) -> Option<PathBuf> {
+    value.filter(|v| !v.is_empty()).map(PathBuf::from)
 }
 
-/// Loads one shape from [`data_path`] (the bundled copy unless `LASA_DIR` is set).
+/// Loads one shape: from `$LASA_DIR/<name>.mat` if `LASA_DIR` is set and non-empty, else from
+/// the bundled copy ([`bundled_bytes`]).
 ///
 /// # Errors
 /// [`LasaError::Io`] if the file is missing or unreadable, [`LasaError::NotMat5`] if it is not
 /// a readable MAT v5 file, [`LasaError::Layout`] if it does not hold LASA data.
 pub fn load(shape: Shape) -> Result<ShapeData, LasaError> {
-    load_file(data_path(shape), shape)
+    match lasa_dir() {
+        Some(dir) => load_from(dir, shape),
+        None => parse_mat(bundled_bytes(shape), shape, bundled_path(shape)),
+    }
 }
 
 /// Loads one shape from `<dir>/<name>.mat`.
@@ -152,7 +173,7 @@ pub fn parse_mat(
     mat5::parse(bytes, shape, path.as_ref())
 }
 
-/// Loads all 30 shapes from their [`data_path`]s, in index order.
+/// Loads all 30 shapes as [`load`] does, in index order.
 ///
 /// # Errors
 /// The first error of [`load`].
@@ -166,18 +187,22 @@ mod tests {
 
     #[test]
     fn lasa_dir_overrides_the_bundled_copy() {
+        assert_eq!(dir_from_env(None), None);
+        assert_eq!(dir_from_env(Some("".into())), None);
+        assert_eq!(
+            dir_from_env(Some("/x/y".into())),
+            Some(PathBuf::from("/x/y"))
+        );
+    }
+
+    #[test]
+    fn the_compiled_in_files_are_the_bundled_originals() {
+        let mut names = std::collections::BTreeSet::new();
         for shape in Shape::ALL {
-            let bundled = bundled_path(shape);
-            assert!(bundled.is_file(), "{}", bundled.display());
-            assert_eq!(path_from_env(None, shape), bundled);
-            assert_eq!(path_from_env(Some("".into()), shape), bundled);
-            assert_eq!(
-                path_from_env(Some("/x/y".into()), shape),
-                PathBuf::from("/x/y").join(shape.file_name())
-            );
+            let on_disk = std::fs::read(bundled_path(shape)).unwrap();
+            assert!(on_disk == bundled_bytes(shape), "{shape}");
+            names.insert(shape.name());
         }
-        // The two halves hold 30 distinct files, one per shape.
-        let names: std::collections::BTreeSet<&str> = Shape::ALL.iter().map(|s| s.name()).collect();
         assert_eq!(names.len(), 30);
     }
 }

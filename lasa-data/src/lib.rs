@@ -7,8 +7,8 @@ mod preprocess;
 mod shape;
 
 pub use data::{
-    Demo, LASA_DIR_ENV, ShapeData, bundled_path, data_path, load, load_all, load_file, load_from,
-    parse_mat,
+    Demo, LASA_DIR_ENV, ShapeData, bundled_bytes, bundled_path, load, load_all, load_file,
+    load_from, parse_mat,
 };
 pub use error::LasaError;
 pub use preprocess::{DemoSplit, Normalized, Split, StartTransient};

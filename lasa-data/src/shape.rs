@@ -90,12 +90,7 @@ impl Shape {
 
     /// The dataset's name for the shape, which is also the stem of its `.mat` file.
     pub fn name(self) -> &'static str {
-        // The data crates list their files in index order: 1–15 in `a`, 16–30 in `b`.
-        let i = self as usize;
-        match lasa_files_a::NAMES.get(i) {
-            Some(name) => name,
-            None => lasa_files_b::NAMES[i - lasa_files_a::NAMES.len()],
-        }
+        crate::data::bundled_file(self).0
     }
 
     /// The file name of the shape's original data (`"<name>.mat"`).

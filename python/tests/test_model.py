@@ -217,6 +217,25 @@ def test_batch_queries_release_the_gil(sshape_model):
     assert still_running, "the main thread could not run while velocity() computed"
 
 
+def test_training_releases_the_gil(sshape):
+    # As above, for `fit` (no callback, so nothing calls back into Python while it trains).
+    entered = threading.Event()
+
+    def train():
+        entered.set()
+        odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, dt=sshape.dt, **SHORT)
+
+    worker = threading.Thread(target=train)
+    worker.start()
+    entered.wait()
+    count = 0
+    while count < 100_000:
+        count += 1
+    still_running = worker.is_alive()
+    worker.join()
+    assert still_running, "the main thread could not run while fit() trained"
+
+
 def test_a_learned_speed_fits_round_trips_and_keeps_the_lyapunov_decrease(sshape, tmp_path):
     args = (sshape.positions, sshape.velocities)
     kw = dict(dt=sshape.dt, iterations=20, eval_every=10, layers=1, width=8, progress=False)

@@ -2,26 +2,27 @@
 
 use std::path::PathBuf;
 
-/// The file stems held here (`<name>.mat`), in LASA index order.
-pub const NAMES: [&str; 15] = [
-    "Angle",
-    "BendedLine",
-    "CShape",
-    "GShape",
-    "heee",
-    "JShape",
-    "Khamesh",
-    "LShape",
-    "NShape",
-    "PShape",
-    "RShape",
-    "Saeghe",
-    "Sharpc",
-    "Sine",
-    "Snake",
+/// The files held here, in LASA index order: (file stem, the original file's bytes, compiled
+/// in, so that nothing is read from disk at run time).
+pub static FILES: [(&str, &[u8]); 15] = [
+    ("Angle", include_bytes!("../data/Angle.mat")),
+    ("BendedLine", include_bytes!("../data/BendedLine.mat")),
+    ("CShape", include_bytes!("../data/CShape.mat")),
+    ("GShape", include_bytes!("../data/GShape.mat")),
+    ("heee", include_bytes!("../data/heee.mat")),
+    ("JShape", include_bytes!("../data/JShape.mat")),
+    ("Khamesh", include_bytes!("../data/Khamesh.mat")),
+    ("LShape", include_bytes!("../data/LShape.mat")),
+    ("NShape", include_bytes!("../data/NShape.mat")),
+    ("PShape", include_bytes!("../data/PShape.mat")),
+    ("RShape", include_bytes!("../data/RShape.mat")),
+    ("Saeghe", include_bytes!("../data/Saeghe.mat")),
+    ("Sharpc", include_bytes!("../data/Sharpc.mat")),
+    ("Sine", include_bytes!("../data/Sine.mat")),
+    ("Snake", include_bytes!("../data/Snake.mat")),
 ];
 
-/// The folder holding the files (in this crate's source tree, as downloaded by cargo).
+/// The folder holding the original files in this crate's source tree (as downloaded by cargo).
 ///
 /// ```
 /// assert!(lasa_files_a::dir().join("Angle.mat").is_file());
