@@ -195,18 +195,17 @@ def test_fit_without_dt_uses_the_loss_monitor_and_any_dimension():
         odemorph.DiffeoDS.fit([demo], [vel], iterations=2, monitor="rollout", progress=False)
 
 
-def test_batch_queries_release_the_gil(sshape_model):
-    # A batch long enough to take a good fraction of a second. While a worker thread is inside
-    # `velocity`, the main thread can run Python only if the call released the GIL; if it held
-    # it, the main thread would wait until the call returned and find the worker finished.
-    xs = np.random.default_rng(1).uniform(-0.5, 0.5, size=(40_000, 2))
+def assert_releases_the_gil(call, what):
+    """While a worker thread is inside `call`, the main thread can run Python only if the call
+    released the GIL; if it held it, the main thread would wait until the call returned and
+    find the worker finished."""
     entered = threading.Event()
 
-    def query():
+    def work():
         entered.set()
-        sshape_model.velocity(xs)
+        call()
 
-    worker = threading.Thread(target=query)
+    worker = threading.Thread(target=work)
     worker.start()
     entered.wait()
     count = 0
@@ -214,26 +213,19 @@ def test_batch_queries_release_the_gil(sshape_model):
         count += 1
     still_running = worker.is_alive()
     worker.join()
-    assert still_running, "the main thread could not run while velocity() computed"
+    assert still_running, f"the main thread could not run while {what} computed"
+
+
+def test_batch_queries_release_the_gil(sshape_model):
+    # A batch long enough to take a good fraction of a second.
+    xs = np.random.default_rng(1).uniform(-0.5, 0.5, size=(40_000, 2))
+    assert_releases_the_gil(lambda: sshape_model.velocity(xs), "velocity()")
 
 
 def test_training_releases_the_gil(sshape):
-    # As above, for `fit` (no callback, so nothing calls back into Python while it trains).
-    entered = threading.Event()
-
-    def train():
-        entered.set()
-        odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, dt=sshape.dt, **SHORT)
-
-    worker = threading.Thread(target=train)
-    worker.start()
-    entered.wait()
-    count = 0
-    while count < 100_000:
-        count += 1
-    still_running = worker.is_alive()
-    worker.join()
-    assert still_running, "the main thread could not run while fit() trained"
+    # No callback, so nothing calls back into Python while it trains.
+    fit = lambda: odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, dt=sshape.dt, **SHORT)  # noqa: E731
+    assert_releases_the_gil(fit, "fit()")
 
 
 def test_a_learned_speed_fits_round_trips_and_keeps_the_lyapunov_decrease(sshape, tmp_path):
