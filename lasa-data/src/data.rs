@@ -82,10 +82,20 @@ pub struct ShapeData {
 /// The bundled file of `shape`: (file stem, bytes) from `odemorph-lasa-files-a` (LASA
 /// indices 1–15) or `odemorph-lasa-files-b` (16–30), which list their files in index order.
 pub(crate) fn bundled_file(shape: Shape) -> (&'static str, &'static [u8]) {
-    let i = shape as usize;
-    match lasa_files_a::FILES.get(i) {
-        Some(file) => *file,
-        None => lasa_files_b::FILES[i - lasa_files_a::FILES.len()],
+    let (files, _, i) = holder(shape);
+    files[i]
+}
+
+/// One data crate's files: (file stem, bytes), in LASA index order.
+type Files = &'static [(&'static str, &'static [u8])];
+
+/// The data crate that holds `shape`: its files, its folder, and the shape's position there.
+fn holder(shape: Shape) -> (Files, fn() -> PathBuf, usize) {
+    let (i, first_half) = (shape as usize, lasa_files_a::FILES.len());
+    if i < first_half {
+        (&lasa_files_a::FILES, lasa_files_a::dir, i)
+    } else {
+        (&lasa_files_b::FILES, lasa_files_b::dir, i - first_half)
     }
 }
 
@@ -109,12 +119,8 @@ pub fn bundled_bytes(shape: Shape) -> &'static [u8] {
 /// assert!(bundled_path(Shape::Sshape).ends_with("Sshape.mat"));
 /// ```
 pub fn bundled_path(shape: Shape) -> PathBuf {
-    let dir = if (shape as usize) < lasa_files_a::FILES.len() {
-        lasa_files_a::dir()
-    } else {
-        lasa_files_b::dir()
-    };
-    dir.join(shape.file_name())
+    let (_, dir, _) = holder(shape);
+    dir().join(shape.file_name())
 }
 
 /// The folder named by `LASA_DIR`, if set and non-empty.
