@@ -128,7 +128,11 @@ pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<
     let sub = full.subsample_to(settings.points_per_demo)?;
     Ok(TrainingSets {
         data: sub,
-        monitor: (settings.monitor()? == MonitorKind::Rollout).then_some(full),
+        monitor: matches!(
+            settings.monitor()?,
+            MonitorKind::Rollout | MonitorKind::RolloutArea
+        )
+        .then_some(full),
     })
 }
 

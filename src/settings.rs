@@ -66,8 +66,10 @@ impl Named for Schedule {
 /// What keeps the best parameters (`monitor`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum MonitorKind {
-    /// Euler rollouts from the training demonstrations' starts.
+    /// The MSE of Euler rollouts from the training demonstrations' starts.
     Rollout,
+    /// The swept error area of the same rollouts (2-D).
+    RolloutArea,
     /// The velocity loss on a fixed subset of [`MONITOR_POINTS_PER_DEMO`] pairs per
     /// demonstration.
     Loss,
@@ -117,9 +119,10 @@ pub struct TrainSettings {
     pub batch_size: usize,
     /// Learning-rate schedule: `constant` or `cosine` (decay to `final_lr_fraction`).
     pub schedule: String,
-    /// What keeps the best parameters: `rollout` (the evaluation's Euler rollouts from the
-    /// training demonstrations' starts, every `eval_every` steps) or `loss` (the velocity loss
-    /// on a fixed subset of 100 pairs per demonstration).
+    /// What keeps the best parameters: `rollout` (the MSE of the evaluation's Euler rollouts
+    /// from the training demonstrations' starts, every `eval_every` steps), `rollout-area`
+    /// (the swept error area of the same rollouts) or `loss` (the velocity loss on a fixed
+    /// subset of 100 pairs per demonstration).
     pub monitor: String,
     /// Wall-clock budget of the training in seconds (0 = none: `iterations` decides).
     pub budget_seconds: f64,
@@ -143,6 +146,26 @@ pub struct TrainSettings {
     pub trajectory_weight: f64,
     /// Times per demonstration and step at which the trajectory term compares (stratified).
     pub trajectory_points_per_demo: usize,
+    /// Matching window of the trajectory term in samples: each predicted point is compared
+    /// with the nearest demonstration sample within this many of its time (0 = the sample at
+    /// that time; see `diffeo_ds::TrajectoryLoss`). Left out of the saved file when 0.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub trajectory_window: usize,
+    /// Weight of the trajectory term's path part (0 = none): the squared distance from each
+    /// predicted point to the nearest sample anywhere along its demonstration. Left out of
+    /// the saved file when 0.
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub trajectory_path_weight: f64,
+    /// Gain k of the latent system ẏ = −k (y − y*), k > 0: the rate at which every motion
+    /// decays into the target (Df(x*) = −k I with the pinned flow). Left out of the saved
+    /// file at 1.
+    #[serde(skip_serializing_if = "is_one")]
+    pub latent_gain: f64,
+    /// Polyak averaging factor β of the parameters (0 = none): the monitor scores, and
+    /// training keeps, the moving average θ̄ ← β θ̄ + (1 − β) θ of the steps' parameters.
+    /// Left out of the saved file when 0.
+    #[serde(skip_serializing_if = "is_zero_f64")]
+    pub average: f64,
     /// Restarts from a new seed (at most) when training collapses: when the rollout error on
     /// the training demonstrations exceeds `collapse_fraction` × their mean squared distance
     /// from the target. The attempt with the lowest rollout error is kept.
@@ -166,6 +189,15 @@ pub const DEFAULT_SPEED_WIDTH: usize = 32;
 
 fn is_zero(n: &usize) -> bool {
     *n == 0
+}
+
+fn is_zero_f64(x: &f64) -> bool {
+    *x == 0.0
+}
+
+/// Exactly the default 1 (the saved file leaves the key out only then).
+fn is_one(x: &f64) -> bool {
+    x.to_bits() == 1.0f64.to_bits()
 }
 
 fn is_default_speed_width(n: &usize) -> bool {
@@ -199,6 +231,10 @@ impl Default for TrainSettings {
             pinned: true,
             trajectory_weight: 1.0,
             trajectory_points_per_demo: 20,
+            trajectory_window: 0,
+            trajectory_path_weight: 0.0,
+            latent_gain: 1.0,
+            average: 0.0,
             restarts: 0,
             collapse_fraction: 0.1,
             speed_layers: 0,
@@ -255,7 +291,7 @@ pub struct TrainFlags {
     /// Learning-rate schedule: constant or cosine.
     #[arg(long, value_parser = NameParser::<Schedule>::new())]
     pub schedule: Option<Schedule>,
-    /// What selects the kept parameters: rollout or loss.
+    /// What selects the kept parameters: rollout, rollout-area or loss.
     #[arg(long, value_parser = NameParser::<MonitorKind>::new())]
     pub monitor: Option<MonitorKind>,
     /// Wall-clock training budget, e.g. `90s`, `2m` or `90` (seconds); 0 = none.
@@ -279,6 +315,18 @@ pub struct TrainFlags {
     /// Times per demonstration and step of the trajectory term.
     #[arg(long)]
     pub trajectory_points: Option<usize>,
+    /// Matching window of the trajectory term in samples (0 = index-aligned).
+    #[arg(long)]
+    pub trajectory_window: Option<usize>,
+    /// Weight of the trajectory term's path part (0 = none).
+    #[arg(long)]
+    pub trajectory_path_weight: Option<f64>,
+    /// Gain k of the latent system ẏ = −k (y − y*).
+    #[arg(long)]
+    pub latent_gain: Option<f64>,
+    /// Polyak averaging factor of the parameters, e.g. 0.99 (0 = none).
+    #[arg(long)]
+    pub average: Option<f64>,
     /// Restarts from a new seed when training collapses.
     #[arg(long)]
     pub restarts: Option<usize>,
@@ -357,6 +405,10 @@ impl TrainFlags {
         set!(pinned => pinned);
         set!(trajectory_weight => trajectory_weight);
         set!(trajectory_points => trajectory_points_per_demo);
+        set!(trajectory_window => trajectory_window);
+        set!(trajectory_path_weight => trajectory_path_weight);
+        set!(latent_gain => latent_gain);
+        set!(average => average);
         set!(restarts => restarts);
         set!(speed_layers => speed_layers);
         set!(speed_width => speed_width);
@@ -479,16 +531,32 @@ impl TrainSettings {
                 self.collapse_fraction
             );
         }
+        if !(self.latent_gain.is_finite() && self.latent_gain > 0.0) {
+            bail!("latent_gain must be positive, got {}", self.latent_gain);
+        }
+        if !(self.average == 0.0 || (self.average > 0.0 && self.average < 1.0)) {
+            bail!(
+                "average must lie in (0, 1) (0 = none), got {}",
+                self.average
+            );
+        }
+        if !(self.trajectory_path_weight.is_finite() && self.trajectory_path_weight >= 0.0) {
+            bail!(
+                "trajectory_path_weight must be ≥ 0 (0 = none), got {}",
+                self.trajectory_path_weight
+            );
+        }
         if self.trajectory_points_per_demo == 0 {
             bail!("trajectory_points_per_demo must be at least 1");
         }
         if self.speed_width == 0 {
             bail!("speed_width must be at least 1");
         }
-        if self.speed_layers > 0 && self.trajectory_weight > 0.0 {
+        if self.speed_layers > 0 && self.trajectory_weight > 0.0 && self.trajectory_window == 0 {
             bail!(
-                "a learned speed (speed_layers = {}) needs trajectory_weight = 0: the \
-                 trajectory term's closed-form solution holds only without a speed",
+                "a learned speed (speed_layers = {}) needs trajectory_weight = 0 or a \
+                 trajectory_window spanning the demonstrations: with a speed the trajectory \
+                 term's closed form holds for the path only, not its timing",
                 self.speed_layers
             );
         }
@@ -604,18 +672,21 @@ impl TrainSettings {
         .context("building the flow")
     }
 
-    /// The system on the flow of [`TrainSettings::build_flow`] with K = I, and with a learned
-    /// speed when `speed_layers > 0` (its output layer zero: s ≡ 1 at the start).
+    /// The system on the flow of [`TrainSettings::build_flow`] with K = `latent_gain` · I, and
+    /// with a learned speed when `speed_layers > 0` (its output layer zero: s ≡ 1 at the
+    /// start).
     ///
     /// # Errors
     /// As [`TrainSettings::build_flow`]; a failed solve for y*.
     pub fn build_ds(&self, target: &[f64]) -> Result<DiffeoDs> {
         let flow = self.build_flow(target)?;
-        let ds = DiffeoDs::new(
-            flow,
-            LatentDynamics::identity(target.len()),
-            target.to_vec(),
-        )?;
+        let d = target.len();
+        let diagonal = |ij: usize| ij / d == ij % d;
+        let gain = (0..d * d)
+            .map(|ij| if diagonal(ij) { self.latent_gain } else { 0.0 })
+            .collect();
+        let latent = LatentDynamics::new(d, gain)?;
+        let ds = DiffeoDs::new(flow, latent, target.to_vec())?;
         if self.speed_layers == 0 {
             return Ok(ds);
         }
@@ -657,6 +728,7 @@ impl TrainSettings {
             eval_every: self.eval_every,
             monitor: match self.monitor()? {
                 MonitorKind::Rollout => Monitor::Rollout,
+                MonitorKind::RolloutArea => Monitor::RolloutArea,
                 MonitorKind::Loss => Monitor::Loss {
                     points_per_demo: Some(MONITOR_POINTS_PER_DEMO),
                 },
@@ -665,7 +737,10 @@ impl TrainSettings {
             trajectory: (self.trajectory_weight > 0.0).then_some(TrajectoryLoss {
                 weight: self.trajectory_weight,
                 points_per_demo: self.trajectory_points_per_demo,
+                window: self.trajectory_window,
+                path_weight: self.trajectory_path_weight,
             }),
+            average: (self.average > 0.0).then_some(self.average),
             ..TrainConfig::default()
         })
     }
@@ -751,5 +826,54 @@ mod tests {
             ..TrainSettings::default()
         };
         assert!(bad.train_config().is_err());
+    }
+
+    /// Options added after results were saved stay out of the saved file at their defaults, so
+    /// the trial keys of earlier runs still match; set, they reach the training config.
+    #[test]
+    fn later_options_keep_the_saved_file_and_reach_the_config() {
+        let default = TrainSettings::default();
+        let text = toml::to_string(&default).unwrap();
+        for key in [
+            "trajectory_window",
+            "trajectory_path_weight",
+            "latent_gain",
+            "average",
+        ] {
+            assert!(!text.contains(key), "{key} in\n{text}");
+        }
+        let s = flags(&[
+            "--trajectory-window",
+            "5",
+            "--trajectory-path-weight",
+            "0.5",
+            "--latent-gain",
+            "2",
+            "--average",
+            "0.99",
+            "--monitor",
+            "rollout-area",
+        ])
+        .unwrap();
+        let c = s.train_config().unwrap();
+        let t = c.trajectory.unwrap();
+        assert_eq!((t.window, t.path_weight), (5, 0.5));
+        assert_eq!(c.average, Some(0.99));
+        assert!(matches!(c.monitor, Monitor::RolloutArea));
+        assert_eq!(
+            s.build_ds(&[0.0, 0.0]).unwrap().latent().gain(),
+            [2.0, 0.0, 0.0, 2.0]
+        );
+        assert_eq!(
+            TrainSettings::from_toml(&toml::to_string(&s).unwrap()).unwrap(),
+            s
+        );
+        for bad in [
+            &["--average", "1"][..],
+            &["--latent-gain", "0"],
+            &["--trajectory-path-weight", "-1"],
+        ] {
+            assert!(flags(bad).is_err(), "{bad:?}");
+        }
     }
 }

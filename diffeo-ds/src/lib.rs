@@ -26,8 +26,8 @@ pub use speed::speed_network;
 pub use stability::{PathCheck, PathOutcome, check_paths, error_chain};
 pub use train::{
     DemoSpan, LrSchedule, Minibatch, Monitor, Progress, TerminationReason, TrainConfig,
-    TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_error,
-    train,
+    TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_area,
+    rollout_error, train,
 };
 pub use trajectory::{TrajectoryLoss, trajectory_loss, trajectory_loss_and_gradient};
 

@@ -10,7 +10,11 @@
 //!
 //! L_traj = (1/P) Σ_{(n, k)} ‖φ_1(y* + exp(−K k Δtₙ)(φ_1⁻¹(xₙ,₀) − y*)) − xₙ,ₖ‖²
 //!
-//! over P sampled (demonstration n, sample k) pairs: one backward solve of the starts (and x*)
+//! over P sampled (demonstration n, sample k) pairs. With a matching window W > 0, each
+//! predicted point is compared instead with the nearest of the samples xₙ,ₖ₋W … xₙ,ₖ₊W: a
+//! timing offset of up to W samples costs nothing, and what is scored is the distance from
+//! the demonstrated path (what the swept-area score measures) rather than the timing. One
+//! backward solve of the starts (and x*)
 //! and one forward solve of the P latent points, both on the tape, so its gradient is exact
 //! for the discrete model like the velocity loss's. The architecture, and with it the
 //! stability guarantee, is unchanged: this only changes what the parameters are fitted to.
@@ -22,11 +26,11 @@ use crate::DsError;
 use crate::ds::DiffeoDs;
 use crate::integration::Direction;
 use crate::tape_flow::{Segment, fixed_scheme};
-use crate::train::TrainingData;
+use crate::train::{DemoSpan, TrainingData};
 
 /// The trajectory term of [`crate::TrainConfig`]: `weight` × L_traj is added to the velocity
 /// loss, with `points_per_demo` times drawn per demonstration and step (stratified, like the
-/// velocity pairs).
+/// velocity pairs), each matched within `window` samples.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct TrajectoryLoss {
@@ -34,6 +38,40 @@ pub struct TrajectoryLoss {
     pub weight: f64,
     /// Sampled times per demonstration and step.
     pub points_per_demo: usize,
+    /// Matching window in samples: each predicted point is compared with the nearest
+    /// demonstration sample within this many of its own time (0: the sample at that time).
+    #[serde(default)]
+    pub window: usize,
+    /// Weight of a path part added to L_traj: the squared distance from each predicted point
+    /// to the nearest sample anywhere along its demonstration (0: none).
+    #[serde(default)]
+    pub path_weight: f64,
+}
+
+/// The row of the demonstration `span` nearest to `point` among the rows within `window` of
+/// `row` (the first of equals, so `row` itself when `window` is 0).
+fn matched_row(
+    data: &TrainingData,
+    span: &DemoSpan,
+    row: usize,
+    window: usize,
+    point: &[f64],
+) -> usize {
+    let d = data.dim();
+    let lo = row.saturating_sub(window).max(span.start);
+    let hi = row.saturating_add(window).min(span.start + span.len - 1);
+    let sq = |r: usize| -> f64 {
+        let x = &data.positions()[r * d..(r + 1) * d];
+        point.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum()
+    };
+    let mut best = (lo, sq(lo));
+    for r in lo + 1..=hi {
+        let e = sq(r);
+        if e < best.1 {
+            best = (r, e);
+        }
+    }
+    best.0
 }
 
 /// For each row of `data`, its demonstration's first row and the time since that row.
@@ -58,15 +96,18 @@ fn row_times(data: &TrainingData, rows: &[usize]) -> Result<Vec<(usize, usize, f
         .collect()
 }
 
-/// The diagonal of K, or an error if K is not diagonal or the system has a learned speed (the
-/// closed-form solution holds for s ≡ 1 only: a speed changes when the path is travelled).
-fn diagonal_gain(ds: &DiffeoDs) -> Result<Vec<f64>, DsError> {
-    if ds.speed_network().is_some() {
-        return Err(DsError::InvalidConfig(
-            "the trajectory loss has no closed form with a learned speed; \
-             set its weight to 0 (trajectory_weight = 0) or train without a speed"
-                .into(),
-        ));
+/// The diagonal of K, or an error if K is not diagonal, or if the system has a learned speed
+/// and `window` does not span every demonstration of `data`: a speed changes when the path is
+/// travelled, not the path, so with one the closed form gives only the path, and only a term
+/// that matches anywhere along the record (a pure path term) is defined.
+fn diagonal_gain(ds: &DiffeoDs, data: &TrainingData, window: usize) -> Result<Vec<f64>, DsError> {
+    let longest = data.demos().iter().map(|s| s.len).max().unwrap_or(0);
+    if ds.speed_network().is_some() && window < longest {
+        return Err(DsError::InvalidConfig(format!(
+            "with a learned speed the trajectory loss has a closed form for the path only: \
+             give it a window of at least the longest demonstration ({longest} samples), \
+             set its weight to 0 (trajectory_weight = 0), or train without a speed"
+        )));
     }
     let d = ds.dim();
     let k = ds.latent().gain();
@@ -79,14 +120,21 @@ fn diagonal_gain(ds: &DiffeoDs) -> Result<Vec<f64>, DsError> {
     Ok((0..d).map(|i| k[i * d + i]).collect())
 }
 
-/// L_traj on the f64 path (with `ds`'s refreshed y*) at the given rows of `data`.
+/// L_traj on the f64 path (with `ds`'s refreshed y*) at the given rows of `data`, each
+/// matched within `window` samples.
 ///
 /// # Errors
 /// Rows outside the data, demonstrations without a sampling interval, a non-diagonal K, a
 /// failed solve.
-pub fn trajectory_loss(ds: &DiffeoDs, data: &TrainingData, rows: &[usize]) -> Result<f64, DsError> {
+pub fn trajectory_loss(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    rows: &[usize],
+    window: usize,
+    path_weight: f64,
+) -> Result<f64, DsError> {
     let d = ds.dim();
-    let gain = diagonal_gain(ds)?;
+    let gain = diagonal_gain(ds, data, window)?;
     let samples = row_times(data, rows)?;
     let starts = data.starts(data.demos());
     let y0 = ds.flow().inverse_flow(&starts)?;
@@ -99,19 +147,31 @@ pub fn trajectory_loss(ds: &DiffeoDs, data: &TrainingData, rows: &[usize]) -> Re
         })
         .collect();
     let predicted = ds.flow().flow(&latent)?;
+    let sq_to = |p: &[f64], r: usize| -> f64 {
+        let x = &data.positions()[r * d..(r + 1) * d];
+        p.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
+    };
     let sq: f64 = samples
         .iter()
         .zip(predicted.chunks_exact(d))
-        .map(|(&(_, r, _), p)| {
-            let x = &data.positions()[r * d..(r + 1) * d];
-            p.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
-        })
+        .map(|(&(n, r, _), p)| sq_to(p, matched_row(data, &data.demos()[n], r, window, p)))
         .sum();
-    Ok(sq / samples.len() as f64)
+    let mut value = sq / samples.len() as f64;
+    if path_weight > 0.0 {
+        let path: f64 = samples
+            .iter()
+            .zip(predicted.chunks_exact(d))
+            .map(|(&(n, r, _), p)| sq_to(p, matched_row(data, &data.demos()[n], r, usize::MAX, p)))
+            .sum();
+        value += path_weight * path / samples.len() as f64;
+    }
+    Ok(value)
 }
 
-/// L_traj at the given rows of `data` and its exact gradient with respect to the network's
-/// flat parameters (y* recomputed on the tape, as in [`crate::loss_and_gradient`]).
+/// L_traj at the given rows of `data` (each matched within `window` samples) and its exact
+/// gradient with respect to the network's flat parameters (y* recomputed on the tape, as in
+/// [`crate::loss_and_gradient`]; with a window, the matched samples are held fixed, the
+/// gradient of the minimum almost everywhere).
 ///
 /// # Errors
 /// As [`trajectory_loss`]; adaptive integration; no rows; a non-finite loss or gradient.
@@ -119,10 +179,12 @@ pub fn trajectory_loss_and_gradient(
     ds: &DiffeoDs,
     data: &TrainingData,
     rows: &[usize],
+    window: usize,
+    path_weight: f64,
     tape_budget: usize,
 ) -> Result<(f64, Vec<f64>), DsError> {
     let d = ds.dim();
-    let gain = diagonal_gain(ds)?;
+    let gain = diagonal_gain(ds, data, window)?;
     let samples = row_times(data, rows)?;
     if samples.is_empty() {
         return Err(DsError::InvalidConfig(
@@ -160,10 +222,11 @@ pub fn trajectory_loss_and_gradient(
     let fwd_points = fwd.run(vec![latent], tape_budget);
     let predicted = &fwd_points.last()[0];
 
-    // The loss and its adjoint 2 (x̂ − x) / P.
+    // The loss and its adjoint 2 (x̂ − x) / P, x the matched sample.
     let mut value = 0.0;
     let mut adj = Matrix::zeros(p, d);
-    for (j, &(_, r, _)) in samples.iter().enumerate() {
+    for (j, &(n, r, _)) in samples.iter().enumerate() {
+        let r = matched_row(data, &data.demos()[n], r, window, predicted.row(j));
         for i in 0..d {
             let e = predicted.get(j, i) - data.positions()[r * d + i];
             value += e * e;
@@ -171,6 +234,19 @@ pub fn trajectory_loss_and_gradient(
         }
     }
     value /= p as f64;
+    if path_weight > 0.0 {
+        // The path part: the nearest sample anywhere along the demonstration.
+        let mut path = 0.0;
+        for (j, &(n, r, _)) in samples.iter().enumerate() {
+            let r = matched_row(data, &data.demos()[n], r, usize::MAX, predicted.row(j));
+            for i in 0..d {
+                let e = predicted.get(j, i) - data.positions()[r * d + i];
+                path += e * e;
+                adj.set(j, i, adj.get(j, i) + path_weight * 2.0 * e / p as f64);
+            }
+        }
+        value += path_weight * path / p as f64;
+    }
     if !value.is_finite() {
         return Err(DsError::NonFinite {
             what: "trajectory loss",

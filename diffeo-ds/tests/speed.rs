@@ -74,7 +74,7 @@ fn a_speed_network_of_the_wrong_shape_is_refused() {
 }
 
 #[test]
-fn the_trajectory_term_refuses_a_learned_speed() {
+fn with_a_learned_speed_the_trajectory_term_is_a_path_term_only() {
     let ds = crate::common::random_ds(2, 1, 4, vec![0.0, 0.0])
         .with_speed(speed_network(2, 1, 4, Activation::Tanh, 0).unwrap())
         .unwrap();
@@ -83,6 +83,17 @@ fn the_trajectory_term_refuses_a_learned_speed() {
         [-1.0, -1.0, -0.5, -0.5, 0.0, 0.0],
     );
     let data = diffeo_ds::TrainingData::from_demos(2, &[(&xs[..], &vs[..], 0.1)]).unwrap();
-    let err = diffeo_ds::trajectory_loss(&ds, &data, &[1, 2]).unwrap_err();
+    let err = diffeo_ds::trajectory_loss(&ds, &data, &[1, 2], 0, 0.0).unwrap_err();
     assert!(err.to_string().contains("learned speed"), "{err}");
+    // A window spanning the record matches anywhere along the path, which a speed leaves as
+    // it is: that term is defined, and equals the same system's without the speed.
+    let path = diffeo_ds::trajectory_loss(&ds, &data, &[1, 2], 3, 0.0).unwrap();
+    let without =
+        DiffeoDs::new(ds.flow().clone(), ds.latent().clone(), ds.target().to_vec()).unwrap();
+    assert_eq!(
+        path.to_bits(),
+        diffeo_ds::trajectory_loss(&without, &data, &[1, 2], 3, 0.0)
+            .unwrap()
+            .to_bits()
+    );
 }

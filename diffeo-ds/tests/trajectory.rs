@@ -57,26 +57,61 @@ fn the_closed_form_rollout_is_the_systems_own_solution() {
     let v = vec![0.0; a.len()];
     let data = TrainingData::from_demos(2, &[(&a, &v, dt), (&b, &v, dt)]).unwrap();
     let rows: Vec<usize> = (0..data.len()).step_by(7).collect();
-    let exact = trajectory_loss(&ds, &data, &rows).unwrap();
+    let exact = trajectory_loss(&ds, &data, &rows, 0, 0.0).unwrap();
     assert!(exact < 1e-12, "own rollouts: trajectory loss {exact:e}");
 
     let slow = 1.2 * dt;
     let data = TrainingData::from_demos(2, &[(&a, &v, slow), (&b, &v, slow)]).unwrap();
-    let wrong = trajectory_loss(&ds, &data, &rows).unwrap();
+    let wrong = trajectory_loss(&ds, &data, &rows, 0, 0.0).unwrap();
     assert!(
         wrong > 1e-6 && wrong > 1e6 * exact,
         "mistimed demonstrations scored {wrong:e} against {exact:e}"
+    );
+    // A matching window wider than the timing offset (at most 0.2 × 300 = 60 samples) scores
+    // the path, not the timing: what is left is the distance to the nearest sample, below
+    // the squared sample spacing (and where the longer labelled times take the system past
+    // the end of the record).
+    let spacing_sq = a
+        .chunks_exact(2)
+        .zip(a.chunks_exact(2).skip(1))
+        .map(|(p, q)| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2))
+        .fold(0.0, f64::max);
+    let windowed = trajectory_loss(&ds, &data, &rows, 70, 0.0).unwrap();
+    assert!(
+        windowed < spacing_sq && windowed < 0.05 * wrong,
+        "windowed {windowed:e} against index-aligned {wrong:e}, spacing² {spacing_sq:e}"
+    );
+    // The path part alone (index-aligned part subtracted) scores the path like the widest
+    // window: the nearest sample anywhere along the record.
+    let with_path = trajectory_loss(&ds, &data, &rows, 0, 1.0).unwrap();
+    let anywhere = trajectory_loss(&ds, &data, &rows, usize::MAX, 0.0).unwrap();
+    assert!(
+        ((with_path - wrong) - anywhere).abs() <= 1e-15 + 1e-12 * anywhere,
+        "path part {:e} against the widest window {anywhere:e}",
+        with_path - wrong
+    );
+    // A window never scores worse than index alignment, and too narrow a window helps less.
+    let narrow = trajectory_loss(&ds, &data, &rows, 10, 0.0).unwrap();
+    assert!(
+        windowed <= narrow && narrow <= wrong,
+        "{windowed:e} {narrow:e} {wrong:e}"
     );
 }
 
 #[test]
 fn the_tape_value_equals_the_f64_path() {
-    for pinned in [false, true] {
+    for (pinned, window, path) in [
+        (false, 0, 0.0),
+        (true, 0, 0.0),
+        (false, 3, 0.0),
+        (true, 0, 0.7),
+    ] {
         let ds = system(pinned, [1.0, 1.0]);
         let data = curves(0.05, 40);
         let rows: Vec<usize> = (0..data.len()).step_by(3).collect();
-        let (tape, _) = trajectory_loss_and_gradient(&ds, &data, &rows, BUDGET).unwrap();
-        let f64_path = trajectory_loss(&ds, &data, &rows).unwrap();
+        let (tape, _) =
+            trajectory_loss_and_gradient(&ds, &data, &rows, window, path, BUDGET).unwrap();
+        let f64_path = trajectory_loss(&ds, &data, &rows, window, path).unwrap();
         assert!(
             (tape - f64_path).abs() <= 1e-12 * f64_path,
             "pinned {pinned}: {tape} vs {f64_path}"
@@ -86,13 +121,21 @@ fn the_tape_value_equals_the_f64_path() {
 
 #[test]
 fn the_trajectory_gradient_matches_finite_differences() {
-    for pinned in [false, true] {
+    for (pinned, window, path) in [
+        (false, 0, 0.0),
+        (true, 0, 0.0),
+        (false, 3, 0.0),
+        (true, 3, 0.0),
+        (true, 0, 0.7),
+    ] {
         let ds = system(pinned, [1.5, 0.8]);
         let data = curves(0.05, 40);
         let rows: Vec<usize> = (0..data.len()).step_by(5).collect();
-        let (_, grad) = trajectory_loss_and_gradient(&ds, &data, &rows, BUDGET).unwrap();
+        let (_, grad) =
+            trajectory_loss_and_gradient(&ds, &data, &rows, window, path, BUDGET).unwrap();
         // A tiny budget forces the recompute path; it must give the same bits.
-        let (_, recomputed) = trajectory_loss_and_gradient(&ds, &data, &rows, 1).unwrap();
+        let (_, recomputed) =
+            trajectory_loss_and_gradient(&ds, &data, &rows, window, path, 1).unwrap();
         assert!(
             grad.iter()
                 .zip(&recomputed)
@@ -103,7 +146,7 @@ fn the_trajectory_gradient_matches_finite_differences() {
             let mut ds = ds.clone();
             ds.flow_mut().field_mut().set_params(p);
             ds.refresh_latent_target().unwrap();
-            trajectory_loss(&ds, &data, &rows).unwrap()
+            trajectory_loss(&ds, &data, &rows, window, path).unwrap()
         };
         let h = 1e-6;
         for i in 0..params.len() {
@@ -114,7 +157,7 @@ fn the_trajectory_gradient_matches_finite_differences() {
             let err = (fd - grad[i]).abs() / (1e-7 + fd.abs().max(grad[i].abs()));
             assert!(
                 err < 1e-5,
-                "pinned {pinned}, param {i}: gradient {} vs finite difference {fd}",
+                "pinned {pinned}, window {window}, path {path}, param {i}: gradient {} vs finite difference {fd}",
                 grad[i]
             );
         }
@@ -131,17 +174,17 @@ fn the_trajectory_term_rejects_what_it_cannot_integrate() {
     )
     .unwrap();
     assert!(matches!(
-        trajectory_loss(&coupled, &data, &[1, 2]),
+        trajectory_loss(&coupled, &data, &[1, 2], 0, 0.0),
         Err(DsError::InvalidConfig(_))
     ));
     let ds = system(true, [1.0, 1.0]);
     let undated = TrainingData::new(2, vec![0.1, 0.2, 0.3, 0.4], vec![0.0; 4]).unwrap();
     assert!(matches!(
-        trajectory_loss_and_gradient(&ds, &undated, &[1], BUDGET),
+        trajectory_loss_and_gradient(&ds, &undated, &[1], 0, 0.0, BUDGET),
         Err(DsError::InvalidConfig(_))
     ));
     assert!(matches!(
-        trajectory_loss(&ds, &data, &[99]),
+        trajectory_loss(&ds, &data, &[99], 0, 0.0),
         Err(DsError::InvalidConfig(_))
     ));
 }

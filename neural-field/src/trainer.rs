@@ -163,11 +163,17 @@ pub struct TrainerConfig {
     pub non_finite: NonFinite,
     /// Stop after the step that exceeds this many seconds.
     pub budget_seconds: Option<f64>,
+    /// Polyak averaging: with `Some(β)`, β ∈ (0, 1), an exponential moving average
+    /// θ̄ ← β θ̄ + (1 − β) θ of the parameters after every finite step (θ̄ starts at θ₀).
+    /// The evaluations of [`Selection::Every`] score θ̄ and keep-best keeps it, while the steps
+    /// go on from θ. It averages out the minibatch noise of the last ≈ 1 / (1 − β) steps.
+    #[serde(default)]
+    pub average: Option<f64>,
 }
 
 impl Default for TrainerConfig {
     /// 1 000 steps at a constant 1e-3, no clipping or decay, the loss of every step as the
-    /// criterion, no patience or budget, stop on a non-finite step.
+    /// criterion, no patience or budget, stop on a non-finite step, no averaging.
     fn default() -> Self {
         Self {
             iterations: 1000,
@@ -179,6 +185,7 @@ impl Default for TrainerConfig {
             patience: None,
             non_finite: NonFinite::Stop,
             budget_seconds: None,
+            average: None,
         }
     }
 }
@@ -261,7 +268,8 @@ pub enum TrainError<E> {
 
 impl TrainerConfig {
     /// Checks the values: a positive finite learning rate, clip and budget, a finite
-    /// non-negative weight decay, `Selection::Every(n)` with n ≥ 1.
+    /// non-negative weight decay, `Selection::Every(n)` with n ≥ 1, an averaging factor in
+    /// (0, 1) with `Selection::Every`.
     ///
     /// # Errors
     /// The first bad value, named.
@@ -287,6 +295,14 @@ impl TrainerConfig {
         }
         if self.selection == Selection::Every(0) {
             return Err("evaluations every 0 steps".into());
+        }
+        if let Some(beta) = self.average {
+            if !(beta > 0.0 && beta < 1.0) {
+                return Err(format!("averaging factor must lie in (0, 1), got {beta}"));
+            }
+            if self.selection == Selection::StepLoss {
+                return Err("averaging needs evaluations (Selection::Every)".into());
+            }
         }
         Ok(())
     }
@@ -371,6 +387,7 @@ pub fn train<O: Objective>(
     let (mut backoff, mut retries, mut rollbacks) = (1.0, 0, 0);
     let mut iterations_run = 0;
     let mut termination = TerminationReason::Iterations;
+    let mut average = config.average.map(|beta| (beta, params.clone()));
 
     for it in 0..n {
         let lr = config.learning_rate * config.schedule.factor(it, n) * backoff;
@@ -399,6 +416,11 @@ pub fn train<O: Objective>(
                 objective.update(&stepped)?;
                 params = stepped;
                 retries = 0;
+                if let Some((beta, avg)) = &mut average {
+                    for (a, p) in avg.iter_mut().zip(&params) {
+                        *a = *beta * *a + (1.0 - *beta) * p;
+                    }
+                }
                 value
             }
             None => match config.non_finite {
@@ -434,12 +456,23 @@ pub fn train<O: Objective>(
         if let Selection::Every(every) = config.selection
             && ((it + 1) % every == 0 || it + 1 == n || over_budget)
         {
+            // With averaging, θ̄ is scored (and kept), then the steps go on from θ.
+            let scored = match &average {
+                Some((_, avg)) => {
+                    objective.restore(avg)?;
+                    avg
+                }
+                None => &params,
+            };
             let score = match objective.criterion() {
                 Ok(s) => Some(s),
                 Err(e) if O::recoverable(&e) => None,
                 Err(e) => return Err(e.into()),
             };
-            best.record(it + 1, score, &params);
+            best.record(it + 1, score, scored);
+            if average.is_some() {
+                objective.restore(&params)?;
+            }
         }
         let progress = Progress {
             iteration: it + 1,

@@ -16,6 +16,11 @@ struct Scripted {
     criteria: Vec<f64>,
     evaluations: usize,
     restores: usize,
+    /// The parameters of every step's update, in order.
+    stepped: Vec<Vec<f64>>,
+    /// The parameters each loss and gradient was computed at, and each criterion scored.
+    at_steps: Vec<Vec<f64>>,
+    scored: Vec<Vec<f64>>,
 }
 
 impl Scripted {
@@ -26,6 +31,9 @@ impl Scripted {
             criteria: Vec::new(),
             evaluations: 0,
             restores: 0,
+            stepped: Vec::new(),
+            at_steps: Vec::new(),
+            scored: Vec::new(),
         }
     }
 
@@ -42,16 +50,19 @@ impl Objective for Scripted {
     }
 
     fn update(&mut self, params: &[f64]) -> Result<(), String> {
+        self.stepped.push(params.to_vec());
         self.theta = params.to_vec();
         Ok(())
     }
 
     fn restore(&mut self, params: &[f64]) -> Result<(), String> {
         self.restores += 1;
-        self.update(params)
+        self.theta = params.to_vec();
+        Ok(())
     }
 
     fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, String> {
+        self.at_steps.push(self.theta.clone());
         if self.nan_steps.contains(&step) {
             return Ok(None);
         }
@@ -60,6 +71,7 @@ impl Objective for Scripted {
     }
 
     fn criterion(&mut self) -> Result<Score, String> {
+        self.scored.push(self.theta.clone());
         let c = self.criteria.get(self.evaluations).copied();
         self.evaluations += 1;
         Ok(Score {
@@ -239,6 +251,15 @@ fn settings_out_of_range_are_refused_before_any_step() {
             weight_decay: WeightDecay::L2(-1.0),
             ..TrainerConfig::default()
         },
+        TrainerConfig {
+            selection: Selection::Every(5),
+            average: Some(1.0),
+            ..TrainerConfig::default()
+        },
+        TrainerConfig {
+            average: Some(0.9), // nothing to score the average with
+            ..TrainerConfig::default()
+        },
     ] {
         let mut obj = Scripted::new(vec![3.0]);
         assert!(matches!(
@@ -247,4 +268,35 @@ fn settings_out_of_range_are_refused_before_any_step() {
         ));
         assert_eq!(obj.theta, [3.0], "no step was taken");
     }
+}
+
+#[test]
+fn averaging_scores_and_keeps_the_moving_average_while_the_steps_go_on_from_the_iterate() {
+    let mut obj = Scripted::new(vec![3.0, -2.0]);
+    // The start, then the averages after steps 2 and 4; the first average is the best.
+    obj.criteria = vec![10.0, 1.0, 5.0];
+    let config = TrainerConfig {
+        iterations: 4,
+        learning_rate: 0.1,
+        selection: Selection::Every(2),
+        average: Some(0.5),
+        ..TrainerConfig::default()
+    };
+    let report = run(&mut obj, &config).0.unwrap();
+    assert_eq!(obj.stepped.len(), 4);
+    // Every step starts from the previous step's parameters, not from the average.
+    for k in 1..4 {
+        assert_eq!(obj.at_steps[k], obj.stepped[k - 1], "step {k}");
+    }
+    // θ̄ ← ½ θ̄ + ½ θ after each step, from θ̄ = θ₀.
+    let mut avg = vec![vec![3.0, -2.0]];
+    for p in &obj.stepped {
+        let a = avg.last().unwrap();
+        avg.push(a.iter().zip(p).map(|(a, p)| 0.5 * a + 0.5 * p).collect());
+    }
+    assert_eq!(obj.scored, [avg[0].clone(), avg[2].clone(), avg[4].clone()]);
+    assert_ne!(avg[2], obj.stepped[1]);
+    // The best evaluation's average is what the objective is left with.
+    assert_eq!((report.best_iteration, report.best.criterion), (2, 1.0));
+    assert_eq!(obj.theta, avg[2]);
 }

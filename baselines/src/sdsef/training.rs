@@ -247,6 +247,7 @@ impl SdsEf {
             patience: Some(c.patience),
             non_finite: NonFinite::Stop,
             budget_seconds: c.budget_seconds,
+            average: None,
         };
         let mut problem = SdsEfObjective { model: self, data };
         let report =

@@ -69,6 +69,10 @@ pub enum Monitor {
     /// demonstration. Needs demonstrations with a sampling interval
     /// ([`TrainingData::from_demos`]).
     Rollout,
+    /// The swept error area of the same rollouts against the demonstrations (mean over the
+    /// demonstrations; 2-D only): the evaluation's SEA, which scores the path more than the
+    /// timing.
+    RolloutArea,
 }
 
 /// Settings of [`train`].
@@ -106,6 +110,10 @@ pub struct TrainConfig {
     /// A trajectory term added to the velocity loss (see [`crate::trajectory_loss`]); needs
     /// demonstrations with a sampling interval and a diagonal latent gain.
     pub trajectory: Option<TrajectoryLoss>,
+    /// Polyak averaging of the parameters with this factor β: the monitor scores, and
+    /// training keeps, the moving average θ̄ ← β θ̄ + (1 − β) θ (see
+    /// `neural_field::trainer::TrainerConfig::average`).
+    pub average: Option<f64>,
 }
 
 impl Default for TrainConfig {
@@ -129,6 +137,7 @@ impl Default for TrainConfig {
             max_retries: 8,
             threads: 2,
             trajectory: None,
+            average: None,
         }
     }
 }
@@ -173,12 +182,19 @@ impl TrainConfig {
             if t.points_per_demo == 0 {
                 return bad("trajectory points_per_demo must be at least 1".into());
             }
+            if !(t.path_weight.is_finite() && t.path_weight >= 0.0) {
+                return bad(format!(
+                    "trajectory path_weight must be ≥ 0, got {}",
+                    t.path_weight
+                ));
+            }
         }
         Ok(())
     }
 
     /// The settings of the loop, `neural_field::trainer::train`: the monitor every
-    /// `eval_every` steps, decoupled weight decay, rollback with halving on non-finite steps.
+    /// `eval_every` steps, decoupled weight decay, rollback with halving on non-finite steps,
+    /// averaging as `average` says.
     fn trainer_config(&self) -> TrainerConfig {
         TrainerConfig {
             iterations: self.iterations,
@@ -192,6 +208,7 @@ impl TrainConfig {
                 max_retries: self.max_retries,
             },
             budget_seconds: self.budget_seconds,
+            average: self.average,
         }
     }
 }
@@ -203,6 +220,46 @@ impl TrainConfig {
 /// # Errors
 /// A demonstration without a sampling interval; a failed rollout.
 pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
+    rollout_score(ds, data, |demo, rollout| {
+        let sq: f64 = demo
+            .iter()
+            .zip(rollout)
+            .map(|(a, b)| (a - b) * (a - b))
+            .sum();
+        Ok(sq / (demo.len() / data.dim()) as f64)
+    })
+}
+
+/// The mean over `data`'s demonstrations of the swept error area
+/// (`eval_metrics::swept_error_area`) between the same rollouts as [`rollout_error`]'s and
+/// the demonstrations: the LASA evaluation's SEA, on the training demonstrations.
+///
+/// # Errors
+/// As [`rollout_error`]; demonstrations that are not 2-D.
+pub fn rollout_area(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
+    let d = data.dim();
+    if d != 2 {
+        return Err(DsError::InvalidConfig(format!(
+            "the swept error area needs 2-D demonstrations, got {d}-D"
+        )));
+    }
+    rollout_score(ds, data, |demo, rollout| {
+        let view = |x| eval_metrics::TrajectoryRef::new(x, d);
+        view(demo)
+            .and_then(|demo| Ok((demo, view(rollout)?)))
+            .and_then(|(demo, rollout)| eval_metrics::swept_error_area(demo, rollout))
+            .map_err(|e| DsError::InvalidConfig(format!("swept error area: {e}")))
+    })
+}
+
+/// The mean over `data`'s demonstrations of `score(demonstration, rollout)` (both row-major,
+/// same length), the rollouts explicit Euler from each demonstration's start with its dt and
+/// length.
+fn rollout_score(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    score: impl Fn(&[f64], &[f64]) -> Result<f64, DsError>,
+) -> Result<f64, DsError> {
     check_dim(ds, data)?;
     let mut total = 0.0;
     // Demonstrations with the same dt and length roll out in lockstep (one batched f per step).
@@ -224,13 +281,7 @@ pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError>
         let config = RolloutConfig::euler(f64::from_bits(dt_bits), len - 1);
         let rollouts = ds.rollouts(&starts, &config)?;
         for (span, r) in spans.iter().zip(&rollouts) {
-            let demo = data.demo_positions(span);
-            let sq: f64 = demo
-                .iter()
-                .zip(&r.states)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum();
-            total += sq / len as f64;
+            total += score(data.demo_positions(span), &r.states)?;
         }
     }
     Ok(total / data.demos().len() as f64)
@@ -287,6 +338,12 @@ pub fn train(
     check_dim(ds, data)?;
     if let Some(v) = validation {
         check_dim(ds, v)?;
+    }
+    if config.monitor == Monitor::RolloutArea && ds.dim() != 2 {
+        return Err(DsError::InvalidConfig(format!(
+            "the rollout-area monitor needs 2-D demonstrations, got {}-D",
+            ds.dim()
+        )));
     }
     // The fixed subsets the loss monitor evaluates (evenly spaced, offset 0).
     let subset = |set: &TrainingData| match config.monitor {
@@ -413,6 +470,7 @@ impl Objective for DsObjective<'_> {
         let train_loss = loss(ds, &self.train_subset, mode)?;
         let monitored = match (self.config.monitor, &self.val_subset) {
             (Monitor::Rollout, _) => rollout_error(ds, self.validation.unwrap_or(self.data))?,
+            (Monitor::RolloutArea, _) => rollout_area(ds, self.validation.unwrap_or(self.data))?,
             (_, Some(v)) => loss(ds, v, mode)?,
             (_, None) => train_loss,
         };
@@ -437,6 +495,42 @@ mod tests {
     use super::*;
     use crate::{Flow, Integration, LatentDynamics};
     use neural_field::{Activation, Init, Network, NetworkSpec};
+
+    #[test]
+    fn rollout_area_of_the_identity_flow_is_the_hand_computed_triangle() {
+        let mut spec = NetworkSpec::mlp(2, 1, 4, Activation::Tanh);
+        spec.init = Init::ZeroField;
+        let flow = Flow::new(Network::new(spec).unwrap(), Integration::default()).unwrap();
+        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+        // f(x) = −x, one Euler step of 0.1 from (0.5, 0): (0.45, 0). The demonstration goes
+        // from (0.5, 0) to (0.5, 0.1). The swept quadrilateral is the triangle (0.5, 0),
+        // (0.45, 0), (0.5, 0.1) of area ½ · 0.05 · 0.1, divided by the T = 2 points.
+        let p = [0.5, 0.0, 0.5, 0.1];
+        let data = TrainingData::from_demos(2, &[(&p, &p, 0.1)]).unwrap();
+        let got = rollout_area(&ds, &data).unwrap();
+        assert!((got - 0.5 * 0.05 * 0.1 / 2.0).abs() <= 1e-15, "{got}");
+        // Not in the plane: a typed error, from the function and from `train`.
+        let mut spec = NetworkSpec::mlp(3, 1, 4, Activation::Tanh);
+        spec.init = Init::ZeroField;
+        let flow = Flow::new(Network::new(spec).unwrap(), Integration::default()).unwrap();
+        let mut ds3 = DiffeoDs::new(flow, LatentDynamics::identity(3), vec![0.0; 3]).unwrap();
+        let q = [0.5, 0.0, 0.0, 0.5, 0.1, 0.0];
+        let data3 = TrainingData::from_demos(3, &[(&q, &q, 0.1)]).unwrap();
+        assert!(matches!(
+            rollout_area(&ds3, &data3),
+            Err(DsError::InvalidConfig(_))
+        ));
+        let config = TrainConfig {
+            monitor: Monitor::RolloutArea,
+            ..TrainConfig::default()
+        };
+        assert!(matches!(
+            train(&mut ds3, &data3, None, &config, |_| ControlFlow::Continue(
+                ()
+            )),
+            Err(DsError::InvalidConfig(_))
+        ));
+    }
 
     #[test]
     fn rollout_error_of_the_identity_flow_is_the_hand_computed_euler_error() {

@@ -242,7 +242,16 @@ pub(super) fn objective(
     let (Some(rows), Some(term)) = (trajectory_rows, config.trajectory) else {
         return velocity();
     };
-    let trajectory = || trajectory_loss_and_gradient(ds, data, rows, TAPE_BUDGET_BYTES / 4);
+    let trajectory = || {
+        trajectory_loss_and_gradient(
+            ds,
+            data,
+            rows,
+            term.window,
+            term.path_weight,
+            TAPE_BUDGET_BYTES / 4,
+        )
+    };
     // One thread means one, as for the shards above: with `threads == 1` the two terms run
     // one after the other on the calling thread.
     let (vel, traj) = if config.threads == 1 {
