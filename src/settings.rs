@@ -151,10 +151,10 @@ pub struct TrainSettings {
     /// that time; see `diffeo_ds::TrajectoryLoss`). Left out of the saved file when 0.
     #[serde(skip_serializing_if = "is_zero")]
     pub trajectory_window: usize,
-    /// Weight of the trajectory term's path part (0 = none): the squared distance from each
-    /// predicted point to the nearest sample anywhere along its demonstration. Left out of
-    /// the saved file when 0.
-    #[serde(skip_serializing_if = "is_zero_f64")]
+    /// Weight of the trajectory term's path part relative to its index-aligned part (0 = none;
+    /// both are scaled by `trajectory_weight`): the squared distance from each predicted point
+    /// to the nearest sample anywhere along its demonstration. A file without
+    /// the key (saved before it existed, when the part was absent) takes the default.
     pub trajectory_path_weight: f64,
     /// Gain k of the latent system ẏ = −k (y − y*), k > 0: the rate at which every motion
     /// decays into the target (Df(x*) = −k I with the pinned flow). Left out of the saved
@@ -232,7 +232,7 @@ impl Default for TrainSettings {
             trajectory_weight: 1.0,
             trajectory_points_per_demo: 20,
             trajectory_window: 0,
-            trajectory_path_weight: 0.0,
+            trajectory_path_weight: 1.0,
             latent_gain: 1.0,
             average: 0.0,
             restarts: 0,
@@ -828,18 +828,14 @@ mod tests {
         assert!(bad.train_config().is_err());
     }
 
-    /// Options added after results were saved stay out of the saved file at their defaults, so
-    /// the trial keys of earlier runs still match; set, they reach the training config.
+    /// Options added after results were saved stay out of the saved file at their defaults
+    /// (except the path part, on by default), so the trial keys of earlier runs still match;
+    /// set, they reach the training config.
     #[test]
     fn later_options_keep_the_saved_file_and_reach_the_config() {
         let default = TrainSettings::default();
         let text = toml::to_string(&default).unwrap();
-        for key in [
-            "trajectory_window",
-            "trajectory_path_weight",
-            "latent_gain",
-            "average",
-        ] {
+        for key in ["trajectory_window", "latent_gain", "average"] {
             assert!(!text.contains(key), "{key} in\n{text}");
         }
         let s = flags(&[
@@ -867,6 +863,12 @@ mod tests {
         assert_eq!(
             TrainSettings::from_toml(&toml::to_string(&s).unwrap()).unwrap(),
             s
+        );
+        // The path part, on by default, is saved even when off.
+        let off = flags(&["--trajectory-path-weight", "0"]).unwrap();
+        assert_eq!(
+            TrainSettings::from_toml(&toml::to_string(&off).unwrap()).unwrap(),
+            off
         );
         for bad in [
             &["--average", "1"][..],

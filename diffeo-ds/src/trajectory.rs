@@ -13,8 +13,9 @@
 //! over P sampled (demonstration n, sample k) pairs. With a matching window W > 0, each
 //! predicted point is compared instead with the nearest of the samples xₙ,ₖ₋W … xₙ,ₖ₊W: a
 //! timing offset of up to W samples costs nothing, and what is scored is the distance from
-//! the demonstrated path (what the swept-area score measures) rather than the timing. One
-//! backward solve of the starts (and x*)
+//! the demonstrated path (what the swept-area score measures) rather than the timing. A path
+//! part (`path_weight`) adds, for the same predicted points, the squared distance to the
+//! nearest sample anywhere along the demonstration. One backward solve of the starts (and x*)
 //! and one forward solve of the P latent points, both on the tape, so its gradient is exact
 //! for the discrete model like the velocity loss's. The architecture, and with it the
 //! stability guarantee, is unchanged: this only changes what the parameters are fitted to.
@@ -42,8 +43,9 @@ pub struct TrajectoryLoss {
     /// demonstration sample within this many of its own time (0: the sample at that time).
     #[serde(default)]
     pub window: usize,
-    /// Weight of a path part added to L_traj: the squared distance from each predicted point
-    /// to the nearest sample anywhere along its demonstration (0: none).
+    /// Weight of a path part added to L_traj (so scaled by `weight` too): the squared
+    /// distance from each predicted point to the nearest sample anywhere along its
+    /// demonstration (0: none).
     #[serde(default)]
     pub path_weight: f64,
 }
