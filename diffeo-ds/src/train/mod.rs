@@ -496,12 +496,17 @@ mod tests {
     use crate::{Flow, Integration, LatentDynamics};
     use neural_field::{Activation, Init, Network, NetworkSpec};
 
-    #[test]
-    fn rollout_area_of_the_identity_flow_is_the_hand_computed_triangle() {
-        let mut spec = NetworkSpec::mlp(2, 1, 4, Activation::Tanh);
+    /// The identity flow (a zero field) with K = I and x* = 0 in dimension `d`: f(x) = −x.
+    fn identity_flow_system(d: usize) -> DiffeoDs {
+        let mut spec = NetworkSpec::mlp(d, 1, 4, Activation::Tanh);
         spec.init = Init::ZeroField;
         let flow = Flow::new(Network::new(spec).unwrap(), Integration::default()).unwrap();
-        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+        DiffeoDs::new(flow, LatentDynamics::identity(d), vec![0.0; d]).unwrap()
+    }
+
+    #[test]
+    fn rollout_area_of_the_identity_flow_is_the_hand_computed_triangle() {
+        let ds = identity_flow_system(2);
         // f(x) = −x, one Euler step of 0.1 from (0.5, 0): (0.45, 0). The demonstration goes
         // from (0.5, 0) to (0.5, 0.1). The swept quadrilateral is the triangle (0.5, 0),
         // (0.45, 0), (0.5, 0.1) of area ½ · 0.05 · 0.1, divided by the T = 2 points.
@@ -510,10 +515,7 @@ mod tests {
         let got = rollout_area(&ds, &data).unwrap();
         assert!((got - 0.5 * 0.05 * 0.1 / 2.0).abs() <= 1e-15, "{got}");
         // Not in the plane: a typed error, from the function and from `train`.
-        let mut spec = NetworkSpec::mlp(3, 1, 4, Activation::Tanh);
-        spec.init = Init::ZeroField;
-        let flow = Flow::new(Network::new(spec).unwrap(), Integration::default()).unwrap();
-        let mut ds3 = DiffeoDs::new(flow, LatentDynamics::identity(3), vec![0.0; 3]).unwrap();
+        let mut ds3 = identity_flow_system(3);
         let q = [0.5, 0.0, 0.0, 0.5, 0.1, 0.0];
         let data3 = TrainingData::from_demos(3, &[(&q, &q, 0.1)]).unwrap();
         assert!(matches!(
@@ -534,10 +536,7 @@ mod tests {
 
     #[test]
     fn rollout_error_of_the_identity_flow_is_the_hand_computed_euler_error() {
-        let mut spec = NetworkSpec::mlp(2, 1, 4, Activation::Tanh);
-        spec.init = Init::ZeroField;
-        let flow = Flow::new(Network::new(spec).unwrap(), Integration::default()).unwrap();
-        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+        let ds = identity_flow_system(2);
         // f(x) = −x: Euler gives x_k = (1 − dt)^k x_0. The demonstration stands still at x_0.
         let (dt, n) = (0.1, 4);
         let p = [0.5, -0.2].repeat(n);
