@@ -680,12 +680,7 @@ impl TrainSettings {
     /// As [`TrainSettings::build_flow`]; a failed solve for y*.
     pub fn build_ds(&self, target: &[f64]) -> Result<DiffeoDs> {
         let flow = self.build_flow(target)?;
-        let d = target.len();
-        let diagonal = |ij: usize| ij / d == ij % d;
-        let gain = (0..d * d)
-            .map(|ij| if diagonal(ij) { self.latent_gain } else { 0.0 })
-            .collect();
-        let latent = LatentDynamics::new(d, gain)?;
+        let latent = LatentDynamics::isotropic(target.len(), self.latent_gain)?;
         let ds = DiffeoDs::new(flow, latent, target.to_vec())?;
         if self.speed_layers == 0 {
             return Ok(ds);

@@ -81,11 +81,33 @@ pub struct LatentDynamics {
 impl LatentDynamics {
     /// K = I in dimension `dim`.
     pub fn identity(dim: usize) -> Self {
+        Self {
+            dim,
+            gain: Self::diagonal(dim, 1.0),
+        }
+    }
+
+    /// K = k I in dimension `dim`: every motion decays into the target at rate k.
+    ///
+    /// ```
+    /// let latent = diffeo_ds::LatentDynamics::isotropic(2, 3.0).unwrap();
+    /// assert_eq!(latent.gain(), [3.0, 0.0, 0.0, 3.0]);
+    /// assert!(diffeo_ds::LatentDynamics::isotropic(2, 0.0).is_err());
+    /// ```
+    ///
+    /// # Errors
+    /// As [`LatentDynamics::new`]: k must be positive and finite.
+    pub fn isotropic(dim: usize, k: f64) -> Result<Self, DsError> {
+        Self::new(dim, Self::diagonal(dim, k))
+    }
+
+    /// The row-major d × d matrix k I.
+    fn diagonal(dim: usize, k: f64) -> Vec<f64> {
         let mut gain = vec![0.0; dim * dim];
         for i in 0..dim {
-            gain[i * dim + i] = 1.0;
+            gain[i * dim + i] = k;
         }
-        Self { dim, gain }
+        gain
     }
 
     /// K from a d × d row-major matrix, which must be symmetric positive definite.

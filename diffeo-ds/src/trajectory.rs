@@ -51,14 +51,14 @@ pub struct TrajectoryLoss {
 }
 
 /// The row of the demonstration `span` nearest to `point` among the rows within `window` of
-/// `row` (the first of equals, so `row` itself when `window` is 0).
+/// `row` (the first of equals, so `row` itself when `window` is 0), with its squared distance.
 fn matched_row(
     data: &TrainingData,
     span: &DemoSpan,
     row: usize,
     window: usize,
     point: &[f64],
-) -> usize {
+) -> (usize, f64) {
     let d = data.dim();
     let lo = row.saturating_sub(window).max(span.start);
     let hi = row.saturating_add(window).min(span.start + span.len - 1);
@@ -73,7 +73,17 @@ fn matched_row(
             best = (r, e);
         }
     }
-    best.0
+    best
+}
+
+/// The parts of L_traj as (weight, matching window): the part matched within `window` of
+/// each point's time, then the path part (matched anywhere) when `path_weight` > 0.
+fn parts(window: usize, path_weight: f64) -> Vec<(f64, usize)> {
+    let mut parts = vec![(1.0, window)];
+    if path_weight > 0.0 {
+        parts.push((path_weight, usize::MAX));
+    }
+    parts
 }
 
 /// For each row of `data`, its demonstration's first row and the time since that row.
@@ -149,23 +159,14 @@ pub fn trajectory_loss(
         })
         .collect();
     let predicted = ds.flow().flow(&latent)?;
-    let sq_to = |p: &[f64], r: usize| -> f64 {
-        let x = &data.positions()[r * d..(r + 1) * d];
-        p.iter().zip(x).map(|(a, b)| (a - b) * (a - b)).sum::<f64>()
-    };
-    let sq: f64 = samples
-        .iter()
-        .zip(predicted.chunks_exact(d))
-        .map(|(&(n, r, _), p)| sq_to(p, matched_row(data, &data.demos()[n], r, window, p)))
-        .sum();
-    let mut value = sq / samples.len() as f64;
-    if path_weight > 0.0 {
-        let path: f64 = samples
+    let mut value = 0.0;
+    for (w, win) in parts(window, path_weight) {
+        let sq: f64 = samples
             .iter()
             .zip(predicted.chunks_exact(d))
-            .map(|(&(n, r, _), p)| sq_to(p, matched_row(data, &data.demos()[n], r, usize::MAX, p)))
+            .map(|(&(n, r, _), p)| matched_row(data, &data.demos()[n], r, win, p).1)
             .sum();
-        value += path_weight * path / samples.len() as f64;
+        value += w * sq / samples.len() as f64;
     }
     Ok(value)
 }
@@ -224,30 +225,20 @@ pub fn trajectory_loss_and_gradient(
     let fwd_points = fwd.run(vec![latent], tape_budget);
     let predicted = &fwd_points.last()[0];
 
-    // The loss and its adjoint 2 (x̂ − x) / P, x the matched sample.
+    // The loss and its adjoint Σ_parts w · 2 (x̂ − x) / P, x each part's matched sample.
     let mut value = 0.0;
     let mut adj = Matrix::zeros(p, d);
-    for (j, &(n, r, _)) in samples.iter().enumerate() {
-        let r = matched_row(data, &data.demos()[n], r, window, predicted.row(j));
-        for i in 0..d {
-            let e = predicted.get(j, i) - data.positions()[r * d + i];
-            value += e * e;
-            adj.set(j, i, 2.0 * e / p as f64);
-        }
-    }
-    value /= p as f64;
-    if path_weight > 0.0 {
-        // The path part: the nearest sample anywhere along the demonstration.
-        let mut path = 0.0;
+    for (w, win) in parts(window, path_weight) {
+        let mut sq = 0.0;
         for (j, &(n, r, _)) in samples.iter().enumerate() {
-            let r = matched_row(data, &data.demos()[n], r, usize::MAX, predicted.row(j));
+            let (r, _) = matched_row(data, &data.demos()[n], r, win, predicted.row(j));
             for i in 0..d {
                 let e = predicted.get(j, i) - data.positions()[r * d + i];
-                path += e * e;
-                adj.set(j, i, adj.get(j, i) + path_weight * 2.0 * e / p as f64);
+                sq += e * e;
+                adj.set(j, i, adj.get(j, i) + w * 2.0 * e / p as f64);
             }
         }
-        value += path_weight * path / p as f64;
+        value += w * sq / p as f64;
     }
     if !value.is_finite() {
         return Err(DsError::NonFinite {

@@ -245,10 +245,8 @@ pub fn rollout_area(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> 
     }
     rollout_score(ds, data, |demo, rollout| {
         let view = |x| eval_metrics::TrajectoryRef::new(x, d);
-        view(demo)
-            .and_then(|demo| Ok((demo, view(rollout)?)))
-            .and_then(|(demo, rollout)| eval_metrics::swept_error_area(demo, rollout))
-            .map_err(|e| DsError::InvalidConfig(format!("swept error area: {e}")))
+        let area = || eval_metrics::swept_error_area(view(demo)?, view(rollout)?);
+        area().map_err(|e| DsError::InvalidConfig(format!("swept error area: {e}")))
     })
 }
 
