@@ -13,7 +13,7 @@ use lasa_data::{Normalized, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
 use crate::csv_table::CsvTable;
-use crate::settings::{MonitorKind, Sampling, TrainSettings};
+use crate::settings::{MonitorKind, Sampling, Selection, TrainSettings};
 
 /// A shape's data in model (normalised) coordinates with its map back to millimetres.
 pub struct ShapeSet {
@@ -185,26 +185,31 @@ pub fn train_ds(
     }
     let demos = sets.monitor.as_ref().unwrap_or(&sets.data);
     let spread = spread_about(demos, target);
+    let selection = settings.selection()?;
+    if selection == Selection::RolloutArea && d != 2 {
+        bail!("select_by = \"rollout-area\" needs 2-D demonstrations, got {d}-D");
+    }
     let mut observer = observer;
     let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
-    for restart in 0..=settings.restarts {
-        // A restart changes the initialisation and the minibatch draws, nothing else.
-        let attempt = TrainSettings {
+    let mut any_sound = false;
+    for attempt in 0..settings.attempts + settings.restarts {
+        // An attempt changes the initialisation and the minibatch draws, nothing else.
+        let attempt_settings = TrainSettings {
             seed: settings
                 .seed
-                .wrapping_add(RESTART_SEED_STRIDE * restart as u64),
+                .wrapping_add(RESTART_SEED_STRIDE * attempt as u64),
             ..settings.clone()
         };
-        let mut ds = attempt.build_ds(target)?;
+        let mut ds = attempt_settings.build_ds(target)?;
         let mut report = diffeo_ds::train(
             &mut ds,
             &sets.data,
             sets.monitor.as_ref(),
-            &attempt.train_config()?,
+            &attempt_settings.train_config()?,
             &mut observer,
         )
         .context("training")?;
-        report.restarts = restart;
+        report.restarts = attempt;
         let error = match diffeo_ds::rollout_error(&ds, demos) {
             Ok(e) if e.is_finite() => e,
             // Without sampling intervals there is no rollout to judge a collapse by.
@@ -215,12 +220,25 @@ pub fn train_ds(
             // A rollout that left the finite numbers: the worst attempt, never the kept one.
             Ok(_) | Err(_) => f64::INFINITY,
         };
+        let score = match selection {
+            Selection::Rollout => error,
+            Selection::RolloutArea if error.is_finite() => {
+                let area = diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?;
+                if area.is_finite() {
+                    area
+                } else {
+                    f64::INFINITY
+                }
+            }
+            Selection::RolloutArea => f64::INFINITY,
+        };
         let interrupted = report.termination == TerminationReason::Interrupted;
-        if best.as_ref().is_none_or(|(_, _, e)| error < *e) {
-            best = Some((ds, report, error));
+        if best.as_ref().is_none_or(|(_, _, s)| score < *s) {
+            best = Some((ds, report, score));
         }
-        let collapsed = error > settings.collapse_fraction * spread;
-        if !collapsed || interrupted {
+        any_sound |= error <= settings.collapse_fraction * spread;
+        let attempts_left = attempt + 1 < settings.attempts;
+        if interrupted || (any_sound && !attempts_left) {
             break;
         }
     }

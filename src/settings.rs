@@ -79,6 +79,19 @@ impl Named for MonitorKind {
     const KIND: &'static str = "monitor";
 }
 
+/// How the attempts of a run are compared (`select_by`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum Selection {
+    /// The MSE of Euler rollouts from the training demonstrations' starts.
+    Rollout,
+    /// The swept error area of the same rollouts (2-D).
+    RolloutArea,
+}
+
+impl Named for Selection {
+    const KIND: &'static str = "select_by";
+}
+
 /// One named setting of the file: its text parsed by [`names::parse`], the error naming the
 /// key.
 fn named<E: Named>(key: &str, text: &str) -> Result<E> {
@@ -168,10 +181,20 @@ pub struct TrainSettings {
     pub average: f64,
     /// Restarts from a new seed (at most) when training collapses: when the rollout error on
     /// the training demonstrations exceeds `collapse_fraction` × their mean squared distance
-    /// from the target. The attempt with the lowest rollout error is kept.
+    /// from the target. Of all attempts, the one that scores best by `select_by` is kept.
     pub restarts: usize,
     /// The collapse threshold of `restarts`, as a fraction of the demonstrations' spread.
     pub collapse_fraction: f64,
+    /// Seeds trained per run, at least 1: attempt i starts from its own seed (the first from
+    /// `seed`), and the attempt whose rollouts from the training demonstrations score best by
+    /// `select_by` is kept; restarts on collapse come after these. Each attempt costs a full
+    /// training. Left out of the saved file at 1.
+    #[serde(skip_serializing_if = "is_one_usize")]
+    pub attempts: usize,
+    /// How attempts are compared: `rollout` (the rollouts' MSE) or `rollout-area` (their swept
+    /// error area; 2-D). Left out of the saved file at `rollout`.
+    #[serde(skip_serializing_if = "is_rollout")]
+    pub select_by: String,
     /// Hidden layers of a learned speed s(x) = exp(σ(x)) multiplying f, σ an MLP with the
     /// field's activation (0 = no learned speed; needs `trajectory_weight = 0`). Left out of
     /// the saved file when 0.
@@ -198,6 +221,14 @@ fn is_zero_f64(x: &f64) -> bool {
 /// Exactly the default 1 (the saved file leaves the key out only then).
 fn is_one(x: &f64) -> bool {
     x.to_bits() == 1.0f64.to_bits()
+}
+
+fn is_one_usize(n: &usize) -> bool {
+    *n == 1
+}
+
+fn is_rollout(name: &str) -> bool {
+    name == "rollout"
 }
 
 fn is_default_speed_width(n: &usize) -> bool {
@@ -237,6 +268,8 @@ impl Default for TrainSettings {
             average: 0.0,
             restarts: 0,
             collapse_fraction: 0.1,
+            attempts: 1,
+            select_by: "rollout".into(),
             speed_layers: 0,
             speed_width: DEFAULT_SPEED_WIDTH,
             seed: 0,
@@ -330,6 +363,12 @@ pub struct TrainFlags {
     /// Restarts from a new seed when training collapses.
     #[arg(long)]
     pub restarts: Option<usize>,
+    /// Seeds trained per run; the one whose training rollouts score best is kept.
+    #[arg(long)]
+    pub attempts: Option<usize>,
+    /// How attempts are compared: `rollout` (MSE) or `rollout-area` (swept error area).
+    #[arg(long, value_parser = NameParser::<Selection>::new())]
+    pub select_by: Option<Selection>,
     /// Hidden layers of a learned speed s(x) = exp(σ(x)) (0 = none; needs
     /// --trajectory-weight 0).
     #[arg(long)]
@@ -410,6 +449,8 @@ impl TrainFlags {
         set!(latent_gain => latent_gain);
         set!(average => average);
         set!(restarts => restarts);
+        set!(attempts => attempts);
+        set!(named select_by => select_by);
         set!(speed_layers => speed_layers);
         set!(speed_width => speed_width);
         s.validate()?;
@@ -563,6 +604,10 @@ impl TrainSettings {
         self.sampling()?;
         self.schedule()?;
         self.monitor()?;
+        self.selection()?;
+        if self.attempts == 0 {
+            bail!("attempts must be at least 1");
+        }
         if !(self.budget_seconds.is_finite() && self.budget_seconds >= 0.0) {
             bail!(
                 "budget_seconds must be ≥ 0 (0 = none), got {}",
@@ -619,6 +664,14 @@ impl TrainSettings {
     /// An unknown name; the message lists the valid ones.
     pub fn monitor(&self) -> Result<MonitorKind> {
         named("monitor", &self.monitor)
+    }
+
+    /// How the attempts of a run are compared.
+    ///
+    /// # Errors
+    /// An unknown name; the message lists the valid ones.
+    pub fn selection(&self) -> Result<Selection> {
+        named("select_by", &self.select_by)
     }
 
     /// The hidden activation.
@@ -830,7 +883,13 @@ mod tests {
     fn later_options_keep_the_saved_file_and_reach_the_config() {
         let default = TrainSettings::default();
         let text = toml::to_string(&default).unwrap();
-        for key in ["trajectory_window", "latent_gain", "average"] {
+        for key in [
+            "trajectory_window",
+            "latent_gain",
+            "average",
+            "attempts",
+            "select_by",
+        ] {
             assert!(!text.contains(key), "{key} in\n{text}");
         }
         let s = flags(&[
@@ -844,8 +903,16 @@ mod tests {
             "0.99",
             "--monitor",
             "rollout-area",
+            "--attempts",
+            "2",
+            "--select-by",
+            "rollout-area",
         ])
         .unwrap();
+        assert_eq!(
+            (s.attempts, s.selection().unwrap()),
+            (2, Selection::RolloutArea)
+        );
         let c = s.train_config().unwrap();
         let t = c.trajectory.unwrap();
         assert_eq!((t.window, t.path_weight), (5, 0.5));
@@ -869,6 +936,8 @@ mod tests {
             &["--average", "1"][..],
             &["--latent-gain", "0"],
             &["--trajectory-path-weight", "-1"],
+            &["--attempts", "0"],
+            &["--select-by", "loss"],
         ] {
             assert!(flags(bad).is_err(), "{bad:?}");
         }

@@ -218,8 +218,13 @@ fn ctrl_c_stops_training_and_saves_the_best_model() {
     let _ = std::fs::remove_dir_all(dir);
 }
 
-#[test]
-fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error() {
+/// A few steps of a tiny field on Line: the settings, and a closure that trains with
+/// variations of them and returns the kept model's rollout MSE and area on the training
+/// demonstrations with the index of the kept attempt.
+fn quick_line_training() -> (
+    odemorph::settings::TrainSettings,
+    impl Fn(&odemorph::settings::TrainSettings) -> (f64, f64, usize),
+) {
     use odemorph::pipeline::{ShapeSet, train_ds};
     use odemorph::settings::TrainSettings;
     let set = ShapeSet::load(lasa_data::Shape::Line).unwrap();
@@ -235,38 +240,59 @@ fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error(
         ..TrainSettings::default()
     };
     let sets = set.training_sets(&quick).unwrap();
-    let error = |s: &TrainSettings| {
+    let scores = move |s: &TrainSettings| {
         let (ds, report) = train_ds(&sets, &[0.0, 0.0], s, |_| {
             std::ops::ControlFlow::Continue(())
         })
         .unwrap();
         (
             diffeo_ds::rollout_error(&ds, &sets.data).unwrap(),
+            diffeo_ds::rollout_area(&ds, &sets.data).unwrap(),
             report.restarts,
         )
     };
+    (quick, scores)
+}
+
+/// The scores of single runs from the seeds that attempts 0, 1, 2 of `quick` use.
+fn single_attempts(
+    quick: &odemorph::settings::TrainSettings,
+    scores: &impl Fn(&odemorph::settings::TrainSettings) -> (f64, f64, usize),
+) -> Vec<(f64, f64, usize)> {
+    (0..3)
+        .map(|r| {
+            scores(&odemorph::settings::TrainSettings {
+                seed: quick.seed + 1_000_003 * r,
+                ..quick.clone()
+            })
+        })
+        .collect()
+}
+
+/// The index of the lowest of `values` (the first of equals).
+fn argmin(values: impl Iterator<Item = f64>) -> usize {
+    let v: Vec<f64> = values.collect();
+    (0..v.len()).fold(0, |b, i| if v[i] < v[b] { i } else { b })
+}
+
+#[test]
+fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error() {
+    use odemorph::settings::TrainSettings;
+    let (quick, scores) = quick_line_training();
+    let attempts = single_attempts(&quick, &scores);
     // A threshold nothing meets: every attempt counts as collapsed, so all three run.
     let always = TrainSettings {
         restarts: 2,
         collapse_fraction: 1e-12,
         ..quick.clone()
     };
-    let attempts: Vec<f64> = (0..3)
-        .map(|r| {
-            error(&TrainSettings {
-                seed: quick.seed + 1_000_003 * r,
-                ..quick.clone()
-            })
-            .0
-        })
-        .collect();
-    let (kept, restarts) = error(&always);
-    let best = attempts.iter().copied().fold(f64::INFINITY, f64::min);
-    assert_eq!(kept.to_bits(), best.to_bits(), "{attempts:?}");
-    let best_at = attempts
-        .iter()
-        .position(|e| e.to_bits() == best.to_bits())
-        .unwrap();
+    let (kept, _, restarts) = scores(&always);
+    let best_at = argmin(attempts.iter().map(|a| a.0));
+    assert_eq!(
+        kept.to_bits(),
+        attempts[best_at].0.to_bits(),
+        "{attempts:?}"
+    );
     assert_eq!(restarts, best_at);
     // A threshold every run meets: no restart, the first attempt is kept.
     let never = TrainSettings {
@@ -274,6 +300,31 @@ fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error(
         collapse_fraction: 1e12,
         ..quick.clone()
     };
-    let (first, none) = error(&never);
-    assert_eq!((first.to_bits(), none), (attempts[0].to_bits(), 0));
+    let (first, _, none) = scores(&never);
+    assert_eq!((first.to_bits(), none), (attempts[0].0.to_bits(), 0));
+}
+
+#[test]
+fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
+    use odemorph::settings::TrainSettings;
+    let (quick, scores) = quick_line_training();
+    let singles = single_attempts(&quick, &scores);
+    for (select_by, best_at) in [
+        ("rollout", argmin(singles.iter().map(|a| a.0))),
+        ("rollout-area", argmin(singles.iter().map(|a| a.1))),
+    ] {
+        let kept = scores(&TrainSettings {
+            attempts: 3,
+            select_by: select_by.into(),
+            // Sound runs: the collapse rule alone would stop after the first.
+            collapse_fraction: 1e12,
+            ..quick.clone()
+        });
+        let want = singles[best_at];
+        assert_eq!(
+            (kept.0.to_bits(), kept.1.to_bits(), kept.2),
+            (want.0.to_bits(), want.1.to_bits(), best_at),
+            "{select_by}: {singles:?}"
+        );
+    }
 }
