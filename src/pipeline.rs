@@ -213,9 +213,15 @@ pub fn train_ds(
         let error = match diffeo_ds::rollout_error(&ds, demos) {
             Ok(e) if e.is_finite() => e,
             // Without sampling intervals there is no rollout to judge a collapse by.
-            Err(DsError::InvalidConfig(_)) => {
+            Err(DsError::InvalidConfig(_)) if settings.attempts == 1 => {
                 best = Some((ds, report, f64::NAN));
                 break;
+            }
+            Err(DsError::InvalidConfig(e)) => {
+                bail!(
+                    "attempts = {} needs rollouts to compare: {e}",
+                    settings.attempts
+                )
             }
             // A rollout that left the finite numbers: the worst attempt, never the kept one.
             Ok(_) | Err(_) => f64::INFINITY,
