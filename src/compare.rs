@@ -431,7 +431,8 @@ pub struct MethodRun {
     /// stopped and the parameters of the lowest loss so far were kept, as the release does.
     #[serde(default)]
     pub nonfinite_at: Option<usize>,
-    /// ODE method only: collapsed attempts restarted from a new seed before the kept one.
+    /// ODE method only: how many attempts from new seeds (`attempts`, or restarts after a
+    /// collapse) were trained before the kept one.
     #[serde(default)]
     pub restarts: usize,
     /// ODE method only: (Adam step, monitored criterion) at every evaluation of the kept

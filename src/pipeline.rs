@@ -227,16 +227,17 @@ pub fn train_ds(
             Ok(_) | Err(_) => f64::INFINITY,
         };
         let score = match selection {
-            Selection::Rollout => error,
             Selection::RolloutArea if error.is_finite() => {
-                let area = diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?;
-                if area.is_finite() {
-                    area
-                } else {
-                    f64::INFINITY
-                }
+                diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?
             }
             Selection::RolloutArea => f64::INFINITY,
+            Selection::Rollout => error,
+        };
+        // A non-finite score (NaN included) ranks last.
+        let score = if score.is_finite() {
+            score
+        } else {
+            f64::INFINITY
         };
         let interrupted = report.termination == TerminationReason::Interrupted;
         if best.as_ref().is_none_or(|(_, _, s)| score < *s) {

@@ -78,12 +78,9 @@ fn matched_row(
 
 /// The parts of L_traj as (weight, matching window): the part matched within `window` of
 /// each point's time, then the path part (matched anywhere) when `path_weight` > 0.
-fn parts(window: usize, path_weight: f64) -> Vec<(f64, usize)> {
-    let mut parts = vec![(1.0, window)];
-    if path_weight > 0.0 {
-        parts.push((path_weight, usize::MAX));
-    }
-    parts
+fn parts(window: usize, path_weight: f64) -> impl Iterator<Item = (f64, usize)> {
+    let path = (path_weight > 0.0).then_some((path_weight, usize::MAX));
+    std::iter::once((1.0, window)).chain(path)
 }
 
 /// For each row of `data`, its demonstration's first row and the time since that row.

@@ -305,8 +305,8 @@ pub struct TrainReport {
     pub termination: TerminationReason,
     /// (iteration, monitored loss) at every evaluation.
     pub history: Vec<(usize, f64)>,
-    /// How many collapsed attempts a caller restarted from a new seed before this run
-    /// ([`train`] itself sets 0).
+    /// The index of this run among a caller's attempts from new seeds (several attempts, or
+    /// restarts after a collapse): how many were trained before it ([`train`] itself sets 0).
     #[serde(default)]
     pub restarts: usize,
     /// Wall-clock seconds.
