@@ -165,7 +165,10 @@ pub fn train_shape(
     })
 }
 
-/// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`.
+/// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`: each of
+/// `settings.attempts` seeds (then restarts on collapse), keeping the attempt that scores best
+/// by `settings.select_by`. The report is the kept attempt's (`restarts` is its index), except
+/// `seconds`, which counts every attempt.
 ///
 /// # Errors
 /// Invalid settings, a target of the wrong dimension, divergence.
@@ -192,12 +195,11 @@ pub fn train_ds(
     let mut observer = observer;
     let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
     let mut any_sound = false;
+    let mut seconds = 0.0;
     for attempt in 0..settings.attempts + settings.restarts {
         // An attempt changes the initialisation and the minibatch draws, nothing else.
         let attempt_settings = TrainSettings {
-            seed: settings
-                .seed
-                .wrapping_add(RESTART_SEED_STRIDE * attempt as u64),
+            seed: attempt_seed(settings.seed, attempt),
             ..settings.clone()
         };
         let mut ds = attempt_settings.build_ds(target)?;
@@ -210,6 +212,7 @@ pub fn train_ds(
         )
         .context("training")?;
         report.restarts = attempt;
+        seconds += report.seconds;
         let error = match diffeo_ds::rollout_error(&ds, demos) {
             Ok(e) if e.is_finite() => e,
             // Without sampling intervals there is no rollout to judge a collapse by.
@@ -249,12 +252,23 @@ pub fn train_ds(
             break;
         }
     }
-    let (ds, report, _) = best.expect("at least one attempt ran");
+    let (ds, mut report, _) = best.expect("at least one attempt ran");
+    report.seconds = seconds;
     Ok((ds, report))
 }
 
-/// Seeds of successive restarts differ by this much (far from the seeds a user steps through).
+/// Seeds of successive attempts differ by this much (far from the seeds a user steps through).
 const RESTART_SEED_STRIDE: u64 = 1_000_003;
+
+/// The seed of attempt `attempt` (0 = the first) of a run from `seed`: `seed + attempt ·
+/// 1000003`, wrapping.
+///
+/// ```
+/// assert_eq!(odemorph::pipeline::attempt_seed(5, 2), 2_000_011);
+/// ```
+pub fn attempt_seed(seed: u64, attempt: usize) -> u64 {
+    seed.wrapping_add(RESTART_SEED_STRIDE.wrapping_mul(attempt as u64))
+}
 
 /// The mean over demonstrations of the mean squared distance of their samples from `target`:
 /// the rollout error of a model that never leaves the target.
@@ -395,11 +409,14 @@ pub struct TrainingSummary {
     pub iterations_run: usize,
     /// Why training stopped (`interrupted` after Ctrl-C).
     pub termination: TerminationReason,
-    /// Wall-clock seconds.
+    /// Wall-clock seconds of training, every attempt included.
     pub seconds: f64,
-    /// (Adam step, monitored criterion) at every evaluation.
+    /// (Adam step, monitored criterion) at every evaluation of the kept attempt.
     #[serde(default)]
     pub history: Vec<(usize, f64)>,
+    /// Index of the kept attempt (0 = the first seed; see `TrainSettings::attempts`).
+    #[serde(default)]
+    pub kept_attempt: usize,
 }
 
 impl From<&TrainReport> for TrainingSummary {
@@ -411,6 +428,7 @@ impl From<&TrainReport> for TrainingSummary {
             termination: r.termination,
             seconds: r.seconds,
             history: r.history.clone(),
+            kept_attempt: r.restarts,
         }
     }
 }

@@ -185,15 +185,17 @@ pub struct TrainSettings {
     pub restarts: usize,
     /// The collapse threshold of `restarts`, as a fraction of the demonstrations' spread.
     pub collapse_fraction: f64,
-    /// Seeds trained per run, at least 1: attempt i starts from its own seed (the first from
-    /// `seed`), and the attempt whose rollouts from the training demonstrations score best by
-    /// `select_by` is kept; restarts on collapse come after these. Each attempt costs a full
-    /// training. Left out of the saved file at 1.
-    #[serde(skip_serializing_if = "is_one_usize")]
+    /// Seeds trained per run, at least 1 (3 by default): attempt i starts from seed
+    /// `seed + i · 1000003`, and the attempt whose rollouts from the training demonstrations
+    /// score best by `select_by` is kept; restarts on collapse come after these. Each attempt
+    /// costs a full training. Left out of the saved file at 1, and a file without the key
+    /// (saved before attempts existed) means 1.
+    #[serde(default = "one_attempt", skip_serializing_if = "is_one_usize")]
     pub attempts: usize,
     /// How attempts are compared: `rollout` (the rollouts' MSE) or `rollout-area` (their swept
-    /// error area; 2-D). Left out of the saved file at `rollout`.
-    #[serde(skip_serializing_if = "is_rollout")]
+    /// error area; 2-D only; the default). Left out of the saved file at `rollout`, and a file
+    /// without the key means `rollout`.
+    #[serde(default = "select_by_rollout", skip_serializing_if = "is_rollout")]
     pub select_by: String,
     /// Hidden layers of a learned speed s(x) = exp(σ(x)) multiplying f, σ an MLP with the
     /// field's activation (0 = no learned speed; needs `trajectory_weight = 0`). Left out of
@@ -227,8 +229,18 @@ fn is_one_usize(n: &usize) -> bool {
     *n == 1
 }
 
+/// `attempts` of a file without the key: one, as before attempts existed.
+fn one_attempt() -> usize {
+    1
+}
+
 fn is_rollout(name: &str) -> bool {
     name == "rollout"
+}
+
+/// `select_by` of a file without the key.
+fn select_by_rollout() -> String {
+    "rollout".into()
 }
 
 fn is_default_speed_width(n: &usize) -> bool {
@@ -268,8 +280,8 @@ impl Default for TrainSettings {
             average: 0.0,
             restarts: 0,
             collapse_fraction: 0.1,
-            attempts: 1,
-            select_by: "rollout".into(),
+            attempts: 3,
+            select_by: "rollout-area".into(),
             speed_layers: 0,
             speed_width: DEFAULT_SPEED_WIDTH,
             seed: 0,
@@ -876,22 +888,37 @@ mod tests {
         assert!(bad.train_config().is_err());
     }
 
-    /// Options added after results were saved stay out of the saved file at their defaults
-    /// (except the path part, on by default), so the trial keys of earlier runs still match;
+    /// Options added after results were saved stay out of the saved file at the values that
+    /// earlier runs had (off, or one attempt compared by rollout MSE), and a file without them
+    /// means those values, so the trial keys and config files of earlier runs still match;
     /// set, they reach the training config.
     #[test]
     fn later_options_keep_the_saved_file_and_reach_the_config() {
         let default = TrainSettings::default();
         let text = toml::to_string(&default).unwrap();
-        for key in [
-            "trajectory_window",
-            "latent_gain",
-            "average",
-            "attempts",
-            "select_by",
-        ] {
+        for key in ["trajectory_window", "latent_gain", "average"] {
             assert!(!text.contains(key), "{key} in\n{text}");
         }
+        // Three attempts by swept area are the default, so the saved file names them ...
+        assert!(text.contains("attempts = 3") && text.contains("select_by = \"rollout-area\""));
+        // ... and a file without the keys, as every file saved before they existed, means one
+        // attempt by rollout MSE, as it did then.
+        let earlier: String = text
+            .lines()
+            .filter(|l| !l.starts_with("attempts") && !l.starts_with("select_by"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let old = TrainSettings::from_toml(&earlier).unwrap();
+        assert_eq!(
+            (old.attempts, old.selection().unwrap()),
+            (1, Selection::Rollout)
+        );
+        let single = TrainSettings {
+            attempts: 1,
+            select_by: "rollout".into(),
+            ..default
+        };
+        assert_eq!(toml::to_string(&single).unwrap(), earlier);
         let s = flags(&[
             "--trajectory-window",
             "5",

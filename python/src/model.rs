@@ -180,8 +180,10 @@ impl PyDiffeoDs {
     ///
     /// `positions` and `velocities` are lists with one T × d array per demonstration (all of
     /// one dimension d). `dt` is the sampling interval (one float, or one per demonstration);
-    /// without it the demonstrations cannot be rolled out, so the `loss` monitor is used and
-    /// the trajectory term is off (`trajectory_weight=0`) unless these keys are given. `target` is the equilibrium x*
+    /// without it the demonstrations cannot be rolled out, so the `loss` monitor is used, the
+    /// trajectory term is off (`trajectory_weight=0`) and one seed is trained (`attempts=1`)
+    /// unless these keys are given. Data that are not 2-D compare attempts by rollout MSE
+    /// (`select_by="rollout"`; the swept area is 2-D) unless the key is given. `target` is the equilibrium x*
     /// (default: the mean of the demonstrations' last positions). `normalization` is stored
     /// in the model file (`Demonstrations.normalization` for LASA shapes).
     ///
@@ -218,33 +220,37 @@ impl PyDiffeoDs {
             return Err(PyValueError::new_err("no demonstrations"));
         }
         let mut overrides = serde_json::Map::new();
-        let (mut monitor_given, mut trajectory_given) = (false, false);
+        let mut given = Vec::new();
         if let Some(s) = &settings {
             for (k, v) in s.iter() {
                 let key: String = k.extract()?;
-                monitor_given |= key == "monitor";
-                trajectory_given |= key == "trajectory_weight";
                 let value = setting_value(&key, &v)?;
+                given.push(key.clone());
                 overrides.insert(key, value);
             }
         }
         overrides.insert("seed".into(), seed.into());
         let dts = intervals(dt.as_ref(), positions.len())?;
+        let mut default_unless_given = |key: &str, value: serde_json::Value| {
+            if !given.iter().any(|g| g == key) {
+                overrides.insert(key.into(), value);
+            }
+        };
         if dts.iter().any(Option::is_none) {
-            if !monitor_given {
-                overrides.insert("monitor".into(), "loss".into());
-            }
-            if !trajectory_given {
-                overrides.insert("trajectory_weight".into(), 0.0.into());
-            }
+            default_unless_given("monitor", "loss".into());
+            default_unless_given("trajectory_weight", 0.0.into());
+            default_unless_given("attempts", 1.into());
         }
-        let settings = TrainSettings::with_overrides(overrides).map_err(errors::pipeline)?;
-
         let (mut ps, mut vs) = (Vec::new(), Vec::new());
         for (i, (p, v)) in positions.iter().zip(&velocities).enumerate() {
             ps.push(matrix(p, &format!("positions[{i}]"))?);
             vs.push(matrix(v, &format!("velocities[{i}]"))?);
         }
+        // The swept area that compares attempts by default is defined in 2-D only.
+        if view2(&ps[0]).ncols() != 2 {
+            default_unless_given("select_by", "rollout".into());
+        }
+        let settings = TrainSettings::with_overrides(overrides).map_err(errors::pipeline)?;
         let demos: Vec<_> = ps
             .iter()
             .zip(&vs)
@@ -423,7 +429,8 @@ impl PyDiffeoDs {
 
     /// What `fit` did (None for a loaded model): `initial_loss`, `final_loss`, `best_loss`,
     /// `best_iteration`, `iterations_run`, `termination` (`iterations`, `budget`, `patience`
-    /// or `interrupted`), `history` [(iteration, monitored loss)], `seconds`.
+    /// or `interrupted`), `history` [(iteration, monitored loss)] of the kept attempt,
+    /// `kept_attempt` (its index; the `attempts` setting), `seconds` (every attempt).
     #[getter]
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(r) = &self.report else {
@@ -442,6 +449,7 @@ impl PyDiffeoDs {
             .unwrap_or_default();
         d.set_item("termination", termination)?;
         d.set_item("history", r.history.clone())?;
+        d.set_item("kept_attempt", r.restarts)?;
         d.set_item("seconds", r.seconds)?;
         Ok(Some(d))
     }

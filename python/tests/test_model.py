@@ -195,6 +195,18 @@ def test_fit_without_dt_uses_the_loss_monitor_and_any_dimension():
         odemorph.DiffeoDS.fit([demo], [vel], iterations=2, monitor="rollout", progress=False)
 
 
+def test_fit_of_3d_data_with_dt_compares_the_default_attempts_by_rollout_mse():
+    t = np.linspace(0.0, 1.0, 60)[:, None]
+    demo = np.hstack([1 - t, 0.5 * (1 - t) ** 2, -(1 - t)])
+    vel = np.gradient(demo, t[:, 0], axis=0)
+    small = dict(iterations=4, eval_every=2, layers=1, width=8, progress=False)
+    # Three attempts by default; the swept area is 2-D, so the MSE of the rollouts compares them.
+    m = odemorph.DiffeoDS.fit([demo], [vel], dt=1 / 59, **small)
+    assert m.dim == 3 and m.report["kept_attempt"] in (0, 1, 2)
+    with pytest.raises(ValueError, match="needs 2-D demonstrations"):
+        odemorph.DiffeoDS.fit([demo], [vel], dt=1 / 59, select_by="rollout-area", **small)
+
+
 def assert_releases_the_gil(call, what):
     """While a worker thread is inside `call`, the main thread can run Python only if the call
     released the GIL; if it held it, the main thread would wait until the call returned and

@@ -21,7 +21,7 @@ use nalgebra::{Translation3, Vector3};
 use odemorph::plot::{self, Figure};
 use odemorph::progress::{self, Bar};
 use odemorph::rng::SplitMix64;
-use odemorph::settings::TrainFlags;
+use odemorph::settings::{TrainFlags, TrainSettings};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use serde::Serialize;
@@ -277,7 +277,15 @@ pub fn run(args: &ReachArgs) -> Result<()> {
         }
     }
     let (t, x) = read_demo(&args.demo)?;
-    let settings = args.flags.resolve()?;
+    if args.flags.attempts.is_some_and(|n| n > 1) {
+        bail!("reach trains one attempt: its demonstration has no rollouts to compare attempts by");
+    }
+    // One demonstration without rollouts to compare: one attempt, whatever the defaults say.
+    let settings = TrainSettings {
+        attempts: 1,
+        select_by: "rollout".into(),
+        ..args.flags.resolve()?
+    };
     prepare_out_dir(&args.out)?;
     diffeo_ds::write_atomically(&args.out.join("config.toml"), settings.to_toml().as_bytes())?;
     let target = *x.last().expect("at least 10 samples");

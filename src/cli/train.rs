@@ -89,12 +89,14 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     write_outputs(&out, &trained.model.ds, &eval)?;
     let m = &eval.metrics;
     println!(
-        "{}: {} iterations in {:.1} s, loss {:.3e} -> {:.3e}",
+        "{}: kept attempt {} (seed {}): {} iterations, loss {:.3e} -> {:.3e}; {:.1} s of training",
         shape.name(),
+        trained.report.restarts + 1,
+        pipeline::attempt_seed(settings.seed, trained.report.restarts),
         trained.report.iterations_run,
-        trained.report.seconds,
         trained.report.initial_loss,
-        trained.report.final_train_loss
+        trained.report.final_train_loss,
+        trained.report.seconds,
     );
     println!(
         "mean over {} demos: MSE {:.4e} (normalised) = {:.1} mm², SEA {:.4e} = {:.1} mm², DTW {:.4e} = {:.2} mm, endpoint {:.2e} = {:.3} mm",

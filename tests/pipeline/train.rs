@@ -102,9 +102,10 @@ fn metrics_equal_those_recomputed_from_rollouts() {
         mean_mse,
         max_relative = 1e-12
     );
-    // Five Adam steps do lower the loss.
+    // Five Adam steps do lower the loss; one of the default three attempts is kept.
     let t = &metrics["training"];
     assert!(t["final_loss"].as_f64().unwrap() < t["initial_loss"].as_f64().unwrap());
+    assert!(t["kept_attempt"].as_u64().unwrap() < 3, "{t}");
 }
 
 #[test]
@@ -237,6 +238,8 @@ fn quick_line_training() -> (
         points_per_demo: 10,
         threads: 1,
         seed: 5,
+        attempts: 1,
+        select_by: "rollout".into(),
         ..TrainSettings::default()
     };
     let sets = set.training_sets(&quick).unwrap();
