@@ -258,7 +258,7 @@ pub fn train_ds(
 }
 
 /// Seeds of successive attempts differ by this much (far from the seeds a user steps through).
-const RESTART_SEED_STRIDE: u64 = 1_000_003;
+const ATTEMPT_SEED_STRIDE: u64 = 1_000_003;
 
 /// The seed of attempt `attempt` (0 = the first) of a run from `seed`: `seed + attempt ·
 /// 1000003`, wrapping.
@@ -267,7 +267,7 @@ const RESTART_SEED_STRIDE: u64 = 1_000_003;
 /// assert_eq!(odemorph::pipeline::attempt_seed(5, 2), 2_000_011);
 /// ```
 pub fn attempt_seed(seed: u64, attempt: usize) -> u64 {
-    seed.wrapping_add(RESTART_SEED_STRIDE.wrapping_mul(attempt as u64))
+    seed.wrapping_add(ATTEMPT_SEED_STRIDE.wrapping_mul(attempt as u64))
 }
 
 /// The mean over demonstrations of the mean squared distance of their samples from `target`:
