@@ -17,6 +17,7 @@ the baseline (k = 1: every single run of every directory, one seed at a time). `
 A,B,...` restricts both to a subset (the development shapes, say). Standard library only.
 """
 
+import argparse
 import json
 import statistics
 import sys
@@ -32,9 +33,10 @@ SHAPES = (
 METRICS = ("mse", "sea", "dtw")
 
 
-def trial(directory, method, shape, seed):
-    """Mean over the scored demonstrations of each metric, or None when not saved."""
-    path = Path(directory) / "trials" / f"reproduction-{method}-{shape}-seed{seed}.json"
+def trial(directory, method, shape, seed, protocol="reproduction"):
+    """Mean over the scored demonstrations of each metric and the fit time, or None when not
+    saved."""
+    path = Path(directory) / "trials" / f"{protocol}-{method}-{shape}-seed{seed}.json"
     if not path.exists():
         return None
     saved = json.loads(path.read_text())
@@ -108,15 +110,14 @@ def summary(table, k):
     return lines
 
 
-def main(argv):
-    shapes = SHAPES
-    if argv and argv[0].startswith("--shapes"):
-        shapes = argv[0].split("=", 1)[1].split(",") if "=" in argv[0] else argv.pop(1).split(",")
-        argv = argv[1:]
-    if len(argv) < 3:
-        sys.exit(__doc__)
-    baseline, attempt_dirs = argv[0], argv[1:]
-    table = load(baseline, attempt_dirs, shapes)
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("baseline")
+    parser.add_argument("attempt_dirs", nargs="+", help="one directory per attempt, in order")
+    parser.add_argument("--shapes", default=",".join(SHAPES), help="A,B,... (default: all 30)")
+    args = parser.parse_args()
+    baseline, attempt_dirs = args.baseline, args.attempt_dirs
+    table = load(baseline, attempt_dirs, args.shapes.split(","))
     if not table:
         sys.exit("no shape has every trial saved")
     n = len(attempt_dirs)
@@ -136,4 +137,4 @@ def main(argv):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    main()

@@ -12,31 +12,17 @@ from the second run to the first, and the largest single-seed MSE ratio to the b
 Standard library only.
 """
 
-import json
 import sys
-from pathlib import Path
 
-from best_of import SEEDS, SHAPES
-
-
-def trial(directory, protocol, method, shape, seed):
-    """Mean MSE and SEA over the scored demonstrations and the fit time, or None."""
-    path = Path(directory) / "trials" / f"{protocol}-{method}-{shape}-seed{seed}.json"
-    if not path.exists():
-        return None
-    saved = json.loads(path.read_text())
-    per_demo = saved["per_demo"]
-    row = {m: sum(d[m] for d in per_demo) / len(per_demo) for m in ("mse", "sea")}
-    row["fit_seconds"] = saved["fit_seconds"]
-    return row
+from best_of import SEEDS, SHAPES, trial
 
 
 def main(protocol, first, second, baseline):
     rows = []
     for shape in SHAPES:
-        a = [trial(first, protocol, "ode", shape, s) for s in range(SEEDS)]
-        b = [trial(second, protocol, "ode", shape, s) for s in range(SEEDS)]
-        base = trial(baseline, protocol, "sdsef-release", shape, 0)
+        a = [trial(first, "ode", shape, s, protocol) for s in range(SEEDS)]
+        b = [trial(second, "ode", shape, s, protocol) for s in range(SEEDS)]
+        base = trial(baseline, "sdsef-release", shape, 0, protocol)
         if None in a or None in b or base is None:
             continue
         rows.append((shape, a, b, base))

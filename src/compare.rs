@@ -492,7 +492,7 @@ pub fn run_method(
                 );
             }
             let fit_seconds = fitted();
-            restarts = report.restarts;
+            restarts = report.attempt;
             monitor_history = report.history.clone();
             let repros = eval
                 .demos

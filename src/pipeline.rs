@@ -167,7 +167,7 @@ pub fn train_shape(
 
 /// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`: each of
 /// `settings.attempts` seeds (then restarts on collapse), keeping the attempt that scores best
-/// by `settings.select_by`. The report is the kept attempt's (`restarts` is its index), except
+/// by `settings.select_by`. The report is the kept attempt's (`attempt` is its index), except
 /// `seconds`, which counts every attempt.
 ///
 /// # Errors
@@ -211,7 +211,7 @@ pub fn train_ds(
             &mut observer,
         )
         .context("training")?;
-        report.restarts = attempt;
+        report.attempt = attempt;
         seconds += report.seconds;
         let error = match diffeo_ds::rollout_error(&ds, demos) {
             Ok(e) if e.is_finite() => e,
@@ -428,7 +428,7 @@ impl From<&TrainReport> for TrainingSummary {
             termination: r.termination,
             seconds: r.seconds,
             history: r.history.clone(),
-            kept_attempt: r.restarts,
+            kept_attempt: r.attempt,
         }
     }
 }

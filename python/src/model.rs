@@ -449,7 +449,7 @@ impl PyDiffeoDs {
             .unwrap_or_default();
         d.set_item("termination", termination)?;
         d.set_item("history", r.history.clone())?;
-        d.set_item("kept_attempt", r.restarts)?;
+        d.set_item("kept_attempt", r.attempt)?;
         d.set_item("seconds", r.seconds)?;
         Ok(Some(d))
     }

@@ -91,8 +91,8 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     println!(
         "{}: kept attempt {} (seed {}): {} iterations, loss {:.3e} -> {:.3e}; {:.1} s of training",
         shape.name(),
-        trained.report.restarts + 1,
-        pipeline::attempt_seed(settings.seed, trained.report.restarts),
+        trained.report.attempt + 1,
+        pipeline::attempt_seed(settings.seed, trained.report.attempt),
         trained.report.iterations_run,
         trained.report.initial_loss,
         trained.report.final_train_loss,

@@ -307,8 +307,9 @@ pub struct TrainReport {
     pub history: Vec<(usize, f64)>,
     /// The index of this run among a caller's attempts from new seeds (several attempts, or
     /// restarts after a collapse): how many were trained before it ([`train`] itself sets 0).
-    #[serde(default)]
-    pub restarts: usize,
+    /// Saved as `restarts` before it was renamed; that key still reads.
+    #[serde(default, alias = "restarts")]
+    pub attempt: usize,
     /// Wall-clock seconds.
     pub seconds: f64,
 }
@@ -390,7 +391,7 @@ pub fn train(
         rollbacks: report.rollbacks,
         termination: report.termination,
         history: report.history,
-        restarts: 0,
+        attempt: 0,
         seconds: report.seconds,
     })
 }
