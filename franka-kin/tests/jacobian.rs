@@ -41,14 +41,21 @@ proptest! {
         prop_assert_eq!(k.pose, arm.forward_kinematics(&q).unwrap());
     }
 
-    /// Manipulability √det(J Jᵀ) equals the product of J's singular values.
+    /// Manipulability √det(J Jᵀ) equals the product of J's singular values. Compared as
+    /// squares, to the rounding bound of a 6 × 6 determinant: |det(A + E) − det(A)| ≲
+    /// 6 ‖E‖ ‖A‖⁵ with ‖E‖ ≈ 6 ε ‖A‖, so ≈ 8e-15 ‖A‖⁶ for A = J Jᵀ (‖A‖ = σ_max²); a
+    /// relative bound alone fails near singular poses, where det(J Jᵀ) is tiny.
     #[test]
     fn manipulability_is_product_of_singular_values(q in config_within(JointLimits::PANDA, 0.0)) {
         let arm = Arm::panda();
         let w = arm.manipulability(&q).unwrap();
         let sv = SVD::new(arm.jacobian(&q).unwrap(), false, false).singular_values;
         let prod: f64 = sv.iter().product();
-        prop_assert!((w - prod).abs() <= 1e-10 * prod.max(1e-6), "w {} vs Πσ {}", w, prod);
+        let scale = sv.max().powi(12);
+        prop_assert!(
+            (w * w - prod * prod).abs() <= 1e-10 * prod * prod + 1e-13 * scale,
+            "w {} vs Πσ {}", w, prod
+        );
     }
 }
 
