@@ -475,7 +475,7 @@ pub fn run_method(
             let mut ode = settings.ode.clone();
             ode.seed = seed;
             let sets = pipeline::training_sets(&train, &ode)?;
-            let (ds, report) = pipeline::train_ds(&sets, &bench.goal, &ode, |_| {
+            let (ds, report) = pipeline::train_ds(&sets, &bench.goal, &ode, |_, _| {
                 if stop() {
                     ControlFlow::Break(())
                 } else {

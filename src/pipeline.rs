@@ -3,6 +3,7 @@
 
 use std::ops::ControlFlow;
 use std::path::Path;
+use std::sync::{Mutex, PoisonError};
 
 use anyhow::{Context, Result, bail};
 use diffeo_ds::{
@@ -151,7 +152,7 @@ pub struct Trained {
 pub fn train_shape(
     set: &ShapeSet,
     settings: &TrainSettings,
-    observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    observer: impl FnMut(usize, &Progress) -> ControlFlow<()> + Send,
 ) -> Result<Trained> {
     let sets = set.training_sets(settings)?;
     // Normalised demonstrations all end at the origin: the target is x* = 0.
@@ -168,7 +169,13 @@ pub fn train_shape(
 /// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`: each of
 /// `settings.attempts` seeds (then restarts on collapse), keeping the attempt that scores best
 /// by `settings.select_by`. The report is the kept attempt's (`attempt` is its index), except
-/// `seconds`, which counts every attempt.
+/// `seconds`, which sums every attempt's training time.
+///
+/// With more than one attempt and more than one thread, attempts run side by side, up to
+/// `settings.threads` at a time, each on one thread (restarts one at a time, also on one
+/// thread): the result is then the same, bit for bit, whatever `settings.threads` is, and equal
+/// to a run with `threads = 1`. The observer gets the attempt's index (0 = the first) with each
+/// step's progress; once it returns `Break`, every attempt stops after its current step.
 ///
 /// # Errors
 /// Invalid settings, a target of the wrong dimension, divergence.
@@ -176,7 +183,7 @@ pub fn train_ds(
     sets: &TrainingSets,
     target: &[f64],
     settings: &TrainSettings,
-    observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    observer: impl FnMut(usize, &Progress) -> ControlFlow<()> + Send,
 ) -> Result<(DiffeoDs, TrainReport)> {
     settings.validate()?;
     let d = target.len();
@@ -192,14 +199,18 @@ pub fn train_ds(
     if selection == Selection::RolloutArea && d != 2 {
         bail!("select_by = \"rollout-area\" needs 2-D demonstrations, got {d}-D");
     }
-    let mut observer = observer;
-    let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
-    let mut any_sound = false;
-    let mut seconds = 0.0;
-    for attempt in 0..settings.attempts + settings.restarts {
+    let side_by_side = attempts_side_by_side(settings);
+    let threads_per_attempt = if side_by_side > 1 {
+        1
+    } else {
+        settings.threads
+    };
+    let observer = SharedObserver::new(observer);
+    let run = |attempt: usize| -> Result<Attempt> {
         // An attempt changes the initialisation and the minibatch draws, nothing else.
         let attempt_settings = TrainSettings {
             seed: attempt_seed(settings.seed, attempt),
+            threads: threads_per_attempt,
             ..settings.clone()
         };
         let mut ds = attempt_settings.build_ds(target)?;
@@ -208,53 +219,161 @@ pub fn train_ds(
             &sets.data,
             sets.monitor.as_ref(),
             &attempt_settings.train_config()?,
-            &mut observer,
+            |p| observer.observe(attempt, p),
         )
         .context("training")?;
         report.attempt = attempt;
-        seconds += report.seconds;
-        let error = match diffeo_ds::rollout_error(&ds, demos) {
-            Ok(e) if e.is_finite() => e,
-            // Without sampling intervals there is no rollout to judge a collapse by.
-            Err(DsError::InvalidConfig(_)) if settings.attempts == 1 => {
-                best = Some((ds, report, f64::NAN));
-                break;
+        let error = diffeo_ds::rollout_error(&ds, demos);
+        let area = match (&error, selection) {
+            (Ok(e), Selection::RolloutArea) if e.is_finite() => {
+                Some(diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?)
             }
-            Err(DsError::InvalidConfig(e)) => {
-                bail!(
-                    "attempts = {} needs rollouts to compare: {e}",
-                    settings.attempts
-                )
-            }
-            // A rollout that left the finite numbers: the worst attempt, never the kept one.
-            Ok(_) | Err(_) => f64::INFINITY,
+            _ => None,
         };
-        let score = match selection {
-            Selection::RolloutArea if error.is_finite() => {
-                diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?
-            }
-            Selection::RolloutArea => f64::INFINITY,
-            Selection::Rollout => error,
-        };
-        // A non-finite score (NaN included) ranks last.
-        let score = if score.is_finite() {
-            score
+        Ok(Attempt {
+            ds,
+            report,
+            error,
+            area,
+        })
+    };
+    let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
+    let mut any_sound = false;
+    let mut seconds = 0.0;
+    let mut next = 0;
+    'waves: while next < settings.attempts + settings.restarts {
+        let end = if next < settings.attempts {
+            (next + side_by_side).min(settings.attempts)
         } else {
-            f64::INFINITY
+            next + 1
         };
-        let interrupted = report.termination == TerminationReason::Interrupted;
-        if best.as_ref().is_none_or(|(_, _, s)| score < *s) {
-            best = Some((ds, report, score));
+        let mut stop = false;
+        for (attempt, outcome) in (next..end).zip(run_side_by_side(next..end, &run)) {
+            let Attempt {
+                ds,
+                report,
+                error,
+                area,
+            } = outcome?;
+            seconds += report.seconds;
+            let error = match error {
+                Ok(e) if e.is_finite() => e,
+                // Without sampling intervals there is no rollout to judge a collapse by.
+                Err(DsError::InvalidConfig(_)) if settings.attempts == 1 => {
+                    best = Some((ds, report, f64::NAN));
+                    break 'waves;
+                }
+                Err(DsError::InvalidConfig(e)) => {
+                    bail!(
+                        "attempts = {} needs rollouts to compare: {e}",
+                        settings.attempts
+                    )
+                }
+                // A rollout that left the finite numbers: the worst attempt, never the kept one.
+                Ok(_) | Err(_) => f64::INFINITY,
+            };
+            let score = match selection {
+                Selection::RolloutArea => area.unwrap_or(f64::INFINITY),
+                Selection::Rollout => error,
+            };
+            // A non-finite score (NaN included) ranks last.
+            let score = if score.is_finite() {
+                score
+            } else {
+                f64::INFINITY
+            };
+            stop |= report.termination == TerminationReason::Interrupted;
+            if best.as_ref().is_none_or(|(_, _, s)| score < *s) {
+                best = Some((ds, report, score));
+            }
+            any_sound |= error <= settings.collapse_fraction * spread;
+            let attempts_left = attempt + 1 < settings.attempts;
+            stop |= any_sound && !attempts_left;
         }
-        any_sound |= error <= settings.collapse_fraction * spread;
-        let attempts_left = attempt + 1 < settings.attempts;
-        if interrupted || (any_sound && !attempts_left) {
+        if stop {
             break;
         }
+        next = end;
     }
     let (ds, mut report, _) = best.expect("at least one attempt ran");
     report.seconds = seconds;
     Ok((ds, report))
+}
+
+/// How many attempts of a run train at the same time: `threads` of them (at most `attempts`)
+/// when a run has more than one attempt, else one (which then uses every thread itself).
+fn attempts_side_by_side(settings: &TrainSettings) -> usize {
+    if settings.attempts > 1 {
+        settings.threads.clamp(1, settings.attempts)
+    } else {
+        1
+    }
+}
+
+/// One trained attempt with its rollout error and, when attempts are compared by it, its
+/// swept error area.
+struct Attempt {
+    ds: DiffeoDs,
+    report: TrainReport,
+    error: std::result::Result<f64, DsError>,
+    area: Option<f64>,
+}
+
+/// An observer that attempts training side by side share: one call at a time, and once it has
+/// asked to stop, every later call stops without asking it again.
+struct SharedObserver<O> {
+    inner: Mutex<(O, bool)>,
+}
+
+impl<O: FnMut(usize, &Progress) -> ControlFlow<()>> SharedObserver<O> {
+    fn new(observer: O) -> Self {
+        Self {
+            inner: Mutex::new((observer, false)),
+        }
+    }
+
+    fn observe(&self, attempt: usize, p: &Progress) -> ControlFlow<()> {
+        let mut guard = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
+        let (observer, stopped) = &mut *guard;
+        if *stopped {
+            return ControlFlow::Break(());
+        }
+        let flow = observer(attempt, p);
+        *stopped = flow.is_break();
+        flow
+    }
+}
+
+/// Stack of a thread that trains an attempt (the calling thread's own is the platform's).
+const ATTEMPT_STACK_BYTES: usize = 64 << 20;
+
+/// Runs `run` for every index of `attempts` at once, the first on the calling thread (so that
+/// an observer that must run there, Python's signal check, still sees steps), the others on
+/// threads of their own; the outcomes in index order.
+fn run_side_by_side<T: Send>(
+    attempts: std::ops::Range<usize>,
+    run: &(impl Fn(usize) -> Result<T> + Sync),
+) -> Vec<Result<T>> {
+    let first = attempts.start;
+    std::thread::scope(|scope| {
+        let others: Vec<_> = (first + 1..attempts.end)
+            .map(|attempt| {
+                std::thread::Builder::new()
+                    .stack_size(ATTEMPT_STACK_BYTES)
+                    .spawn_scoped(scope, move || run(attempt))
+            })
+            .collect();
+        let mut out = vec![run(first)];
+        for handle in others {
+            out.push(match handle {
+                Ok(h) => h
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+                Err(e) => Err(anyhow::Error::new(e).context("could not start an attempt's thread")),
+            });
+        }
+        out
+    })
 }
 
 /// Seeds of successive attempts differ by this much (far from the seeds a user steps through).
@@ -409,7 +528,8 @@ pub struct TrainingSummary {
     pub iterations_run: usize,
     /// Why training stopped (`interrupted` after Ctrl-C).
     pub termination: TerminationReason,
-    /// Wall-clock seconds of training, every attempt included.
+    /// Seconds of training summed over every attempt (each attempt's wall-clock time; attempts
+    /// that trained side by side overlap, so the run took less).
     pub seconds: f64,
     /// (Adam step, monitored criterion) at every evaluation of the kept attempt.
     #[serde(default)]

@@ -46,6 +46,21 @@ impl Bar {
     /// The observer for `diffeo_ds::train`: redraws at most 10 times a second and breaks on
     /// Ctrl-C.
     pub fn observe(&mut self, p: &Progress) -> ControlFlow<()> {
+        self.draw(None, p)
+    }
+
+    /// The observer for `pipeline::train_ds`: as [`Bar::observe`], the bar showing which of
+    /// `attempts` attempts (`attempt` 0 = the first) the step is from when there are several.
+    pub fn observe_attempt(
+        &mut self,
+        attempt: usize,
+        attempts: usize,
+        p: &Progress,
+    ) -> ControlFlow<()> {
+        self.draw((attempts > 1).then_some((attempt, attempts)), p)
+    }
+
+    fn draw(&mut self, attempt: Option<(usize, usize)>, p: &Progress) -> ControlFlow<()> {
         let due = self
             .last_draw
             .is_none_or(|t| t.elapsed() >= Duration::from_millis(100));
@@ -63,8 +78,9 @@ impl Bar {
             let mut err = std::io::stderr().lock();
             let _ = write!(
                 err,
-                "\r{} [{}{}] {}/{} loss {:.3e} best {:.3e} {} ETA {}   ",
+                "\r{}{} [{}{}] {}/{} loss {:.3e} best {:.3e} {} ETA {}   ",
                 self.label,
+                attempt.map_or(String::new(), |(a, n)| format!(" attempt {}/{n}", a + 1)),
                 "#".repeat(filled.min(width)),
                 "-".repeat(width - filled.min(width)),
                 p.iteration,

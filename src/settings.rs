@@ -139,8 +139,10 @@ pub struct TrainSettings {
     pub monitor: String,
     /// Wall-clock budget of the training in seconds (0 = none: `iterations` decides).
     pub budget_seconds: f64,
-    /// Threads of the run: `train` gives rayon this many workers; the gradient is split into
-    /// this many shards (results are bit-for-bit reproducible for a given value).
+    /// Threads of the run: `train` gives rayon this many workers. With one attempt the
+    /// gradient is split into this many shards (results are bit-for-bit reproducible for a
+    /// given value); with several, up to this many attempts train side by side, each on one
+    /// thread, and the result is that of `threads = 1` whatever the value.
     pub threads: usize,
     /// Gradient-norm clip (0 = none).
     pub grad_clip: f64,
@@ -342,7 +344,8 @@ pub struct TrainFlags {
     /// Wall-clock training budget, e.g. `90s`, `2m` or `90` (seconds); 0 = none.
     #[arg(long, allow_negative_numbers = true, value_parser = parse_seconds)]
     pub budget: Option<f64>,
-    /// Threads of the gradient.
+    /// Threads of the run: the gradient's shards with one attempt; attempts side by side,
+    /// one thread each, with several.
     #[arg(long)]
     pub threads: Option<usize>,
     /// Gradient-norm clip (0 = none).

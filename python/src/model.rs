@@ -32,6 +32,8 @@ pub struct PyDiffeoDs {
 
 /// The training observer's state: the bar or callback, and an error to re-raise.
 struct Watch {
+    /// Attempts the run trains (the bar shows which one a step is from).
+    attempts: usize,
     bar: Option<Bar>,
     callback: Option<Py<PyAny>>,
     error: Option<PyErr>,
@@ -39,10 +41,10 @@ struct Watch {
 
 impl Watch {
     /// Draws progress, calls the callback and checks for Ctrl-C, all between two steps.
-    fn observe(&mut self, p: &Progress) -> ControlFlow<()> {
+    fn observe(&mut self, attempt: usize, p: &Progress) -> ControlFlow<()> {
         if let Some(bar) = &mut self.bar {
             // The bar's own Ctrl-C flag is never set here: Python owns SIGINT.
-            let _ = bar.observe(p);
+            let _ = bar.observe_attempt(attempt, self.attempts, p);
         }
         Python::attach(|py| {
             if let Err(e) = py.check_signals() {
@@ -51,7 +53,7 @@ impl Watch {
             let Some(callback) = &self.callback else {
                 return ControlFlow::Continue(());
             };
-            match progress_dict(py, p).and_then(|d| callback.call1(py, (d,))) {
+            match progress_dict(py, attempt, p).and_then(|d| callback.call1(py, (d,))) {
                 Ok(r)
                     if r.bind(py).is_instance_of::<PyBool>()
                         && !r.is_truthy(py).unwrap_or(true) =>
@@ -75,8 +77,13 @@ impl Watch {
 }
 
 /// The observer's view of one step as a dict.
-fn progress_dict<'py>(py: Python<'py>, p: &Progress) -> PyResult<Bound<'py, PyDict>> {
+fn progress_dict<'py>(
+    py: Python<'py>,
+    attempt: usize,
+    p: &Progress,
+) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
+    d.set_item("attempt", attempt)?;
     d.set_item("iteration", p.iteration)?;
     d.set_item("iterations", p.iterations)?;
     d.set_item("loss", p.loss)?;
@@ -188,8 +195,11 @@ impl PyDiffeoDs {
     /// in the model file (`Demonstrations.normalization` for LASA shapes).
     ///
     /// `progress`: `None` or `True` (default) draws a bar on a terminal's stderr, `False` draws none,
-    /// a callable is called after every step with a dict (`iteration`, `iterations`, `loss`,
-    /// `best_loss`, `learning_rate`, `elapsed`) and stops training by returning `False`.
+    /// a callable is called after every step with a dict (`attempt`, `iteration`, `iterations`,
+    /// `loss`, `best_loss`, `learning_rate`, `elapsed`) and stops training by returning `False`.
+    /// With several attempts and threads (the defaults: three and two), attempts train side by
+    /// side, so steps of two attempts interleave (`attempt` 0 = the first seed); a `False`
+    /// stops them all. The kept model does not depend on `threads` then.
     ///
     /// `**settings` are the keys of the CLI's `config.toml` (`iterations`, `learning_rate`,
     /// `layers`, `width`, `method`, `steps`, ...); `seed` seeds the initialisation and the
@@ -266,6 +276,7 @@ impl PyDiffeoDs {
             .map(|n| parse_normalization(&n, full.dim()))
             .transpose()?;
         let mut watch = Watch {
+            attempts: settings.attempts,
             bar: None,
             callback: None,
             error: None,
@@ -277,7 +288,9 @@ impl PyDiffeoDs {
         }
         let trained = py.detach(|| {
             let sets = pipeline::training_sets_of(full, &settings)?;
-            let out = pipeline::train_ds(&sets, &target, &settings, |p| watch.observe(p));
+            let out = pipeline::train_ds(&sets, &target, &settings, |attempt, p| {
+                watch.observe(attempt, p)
+            });
             if let Some(bar) = &watch.bar {
                 bar.finish();
             }

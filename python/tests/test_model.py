@@ -123,14 +123,23 @@ def test_a_callback_sees_every_step_and_can_stop_training(sshape):
     seen = []
 
     def callback(p):
-        seen.append(p["iteration"])
+        seen.append((p["attempt"], p["iteration"]))
         return p["iteration"] < 5
 
-    m = odemorph.DiffeoDS.fit(
-        sshape.positions, sshape.velocities, dt=sshape.dt, iterations=50, layers=1, width=8, progress=callback
-    )
-    assert seen == [1, 2, 3, 4, 5]
+    fit = dict(dt=sshape.dt, iterations=50, layers=1, width=8, progress=callback)
+    m = odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, attempts=1, **fit)
+    assert seen == [(0, i) for i in range(1, 6)]
     assert m.report["iterations_run"] == 5 and m.report["termination"] == "interrupted"
+    # Two of the default three attempts train side by side on the default two threads; the
+    # first `False` stops both (the second may not have reached its first step), and the
+    # third never starts.
+    seen.clear()
+    m = odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, **fit)
+    for attempt in (0, 1):
+        steps = [i for a, i in seen if a == attempt]
+        assert steps == list(range(1, len(steps) + 1)) and len(steps) <= 5, seen
+    assert {a for a, _ in seen} <= {0, 1} and (0, 1) in seen, seen
+    assert m.report["termination"] == "interrupted"
 
 
 def test_an_exception_in_the_callback_propagates(sshape):
@@ -145,13 +154,16 @@ def test_an_exception_in_the_callback_propagates(sshape):
 def test_ctrl_c_stops_training_after_the_current_step_and_returns_the_best_model(sshape, with_callback):
     # Ctrl-C every half second until `fit` returns. One is enough, but a signal that lands
     # before training starts, or in a moment that drops it, is not what this test is about.
-    # The handler raises KeyboardInterrupt, as Python's default does, but only while `fit`
-    # runs, so a last signal after it returned does nothing. With a callback the signal may
-    # land inside the callback.
+    # The handler raises KeyboardInterrupt, as Python's default does, but only for the first
+    # signal while `fit` runs: fit still scores the stopped attempts after the step (half a
+    # second or more on a slow machine), and a second signal in that time would otherwise be
+    # raised as fit returns. With a callback the signal may land inside the callback.
     fitting, done = threading.Event(), threading.Event()
+    raised = []
 
     def handler(signum, frame):
-        if fitting.is_set():
+        if fitting.is_set() and not raised:
+            raised.append(signum)
             raise KeyboardInterrupt
 
     def interrupt():
@@ -178,6 +190,7 @@ def test_ctrl_c_stops_training_after_the_current_step_and_returns_the_best_model
         killer.join()
         signal.signal(signal.SIGINT, previous)
     r = m.report
+    assert raised == [signal.SIGINT]
     assert r["termination"] == "interrupted" and 0 < r["iterations_run"] < 1_000_000
     assert r["best_loss"] <= r["history"][0][1]
     assert np.all(np.isfinite(m.velocity([[0.1, 0.2]])))

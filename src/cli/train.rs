@@ -57,8 +57,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     progress::install_ctrlc();
     let shape = args.shape;
     let settings = args.flags.resolve()?;
-    // `--threads N` is every thread of the run: the gradient's shards, the batch queries of
-    // the rollout monitor and the evaluation all share rayon's global pool of N workers.
+    // `--threads N` sizes the run: the gradient's shards (one attempt) or the attempts side by
+    // side (several), while the batch queries of the rollout monitor and the evaluation share
+    // rayon's global pool of N workers.
     rayon::ThreadPoolBuilder::new()
         .num_threads(settings.threads)
         .build_global()
@@ -72,8 +73,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     diffeo_ds::write_atomically(&out.join("config.toml"), settings.to_toml().as_bytes())?;
 
     let mut bar = Bar::new(format!("train {}", shape.name()));
-    let trained = pipeline::train_shape(&set, &settings, |p| bar.observe(p));
+    let started = std::time::Instant::now();
+    let trained = pipeline::train_shape(&set, &settings, |attempt, p| {
+        bar.observe_attempt(attempt, settings.attempts, p)
+    });
     bar.finish();
+    let wall = started.elapsed().as_secs_f64();
     let trained = trained?;
     if trained.report.termination == TerminationReason::Interrupted {
         eprintln!(
@@ -89,7 +94,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     write_outputs(&out, &trained.model.ds, &eval)?;
     let m = &eval.metrics;
     println!(
-        "{}: kept attempt {} (seed {}): {} iterations, loss {:.3e} -> {:.3e}; {:.1} s of training",
+        "{}: kept attempt {} (seed {}): {} iterations, loss {:.3e} -> {:.3e}; {:.1} s of training, {:.1} s wall",
         shape.name(),
         trained.report.attempt + 1,
         pipeline::attempt_seed(settings.seed, trained.report.attempt),
@@ -97,6 +102,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         trained.report.initial_loss,
         trained.report.final_train_loss,
         trained.report.seconds,
+        wall,
     );
     println!(
         "mean over {} demos: MSE {:.4e} (normalised) = {:.1} mm², SEA {:.4e} = {:.1} mm², DTW {:.4e} = {:.2} mm, endpoint {:.2e} = {:.3} mm",

@@ -244,7 +244,7 @@ fn quick_line_training() -> (
     };
     let sets = set.training_sets(&quick).unwrap();
     let scores = move |s: &TrainSettings| {
-        let (ds, report) = train_ds(&sets, &[0.0, 0.0], s, |_| {
+        let (ds, report) = train_ds(&sets, &[0.0, 0.0], s, |_, _| {
             std::ops::ControlFlow::Continue(())
         })
         .unwrap();
@@ -330,4 +330,71 @@ fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
             "{select_by}: {singles:?}"
         );
     }
+}
+
+#[test]
+fn attempts_side_by_side_keep_the_bits_of_one_thread() {
+    use odemorph::settings::TrainSettings;
+    let (quick, scores) = quick_line_training();
+    // Three attempts (two side by side, then one), and two attempts followed by a restart.
+    for (attempts, restarts, collapse_fraction) in [(3, 0, 1e12), (2, 1, 1e-12)] {
+        let with = |threads| {
+            scores(&TrainSettings {
+                attempts,
+                restarts,
+                collapse_fraction,
+                threads,
+                select_by: "rollout-area".into(),
+                ..quick.clone()
+            })
+        };
+        let (one, two) = (with(1), with(2));
+        assert_eq!(
+            (one.0.to_bits(), one.1.to_bits(), one.2),
+            (two.0.to_bits(), two.1.to_bits(), two.2),
+            "attempts {attempts}, restarts {restarts}"
+        );
+    }
+}
+
+#[test]
+fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
+    use odemorph::pipeline::{ShapeSet, train_ds};
+    use odemorph::settings::TrainSettings;
+    use std::ops::ControlFlow;
+    let (quick, _) = quick_line_training();
+    let settings = TrainSettings {
+        attempts: 3,
+        threads: 2,
+        iterations: 50,
+        ..quick
+    };
+    let sets = ShapeSet::load(lasa_data::Shape::Line)
+        .unwrap()
+        .training_sets(&settings)
+        .unwrap();
+    let mut seen: Vec<(usize, usize)> = Vec::new();
+    let (_, report) = train_ds(&sets, &[0.0, 0.0], &settings, |attempt, p| {
+        seen.push((attempt, p.iteration));
+        if attempt == 0 && p.iteration == 3 {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    let of = |a: usize| -> Vec<usize> { seen.iter().filter(|s| s.0 == a).map(|s| s.1).collect() };
+    // Attempt 0 stopped at its third step; attempt 1 ran beside it and stopped with it (its
+    // steps are consecutive and far fewer than 50); attempt 2 never started.
+    assert_eq!(of(0), [1, 2, 3], "{seen:?}");
+    let second = of(1);
+    assert!(
+        second.len() < 50 && second.iter().copied().eq(1..=second.len()),
+        "{seen:?}"
+    );
+    assert!(of(2).is_empty() && seen.iter().all(|s| s.0 < 3), "{seen:?}");
+    assert_eq!(
+        report.termination,
+        diffeo_ds::TerminationReason::Interrupted
+    );
 }
