@@ -11,6 +11,7 @@ use diffeo_ds::{
     TerminationReason, TrainReport, TrainingData,
 };
 use lasa_data::{Normalized, Shape, ShapeData};
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::csv_table::CsvTable;
@@ -347,13 +348,20 @@ impl<O: FnMut(usize, &Progress) -> ControlFlow<()>> SharedObserver<O> {
 /// Stack of a thread that trains an attempt (the calling thread's own is the platform's).
 const ATTEMPT_STACK_BYTES: usize = 64 << 20;
 
-/// Runs `run` for every index of `attempts` at once, the first on the calling thread (so that
-/// an observer that must run there, Python's signal check, still sees steps), the others on
-/// threads of their own; the outcomes in index order.
+/// Runs `run` for every index of `attempts` at once; the outcomes in index order.
+///
+/// On one of rayon's workers (a `lasa-bench` job, say) the attempts are rayon tasks, so that
+/// a worker waiting for them keeps taking work (threads of their own would need workers for
+/// their batch queries while every worker waits). Elsewhere the first runs on the calling
+/// thread (so that an observer that must run there, Python's signal check, still sees steps)
+/// and the others on threads of their own.
 fn run_side_by_side<T: Send>(
     attempts: std::ops::Range<usize>,
     run: &(impl Fn(usize) -> Result<T> + Sync),
 ) -> Vec<Result<T>> {
+    if rayon::current_thread_index().is_some() {
+        return attempts.into_par_iter().map(run).collect();
+    }
     let first = attempts.start;
     std::thread::scope(|scope| {
         let others: Vec<_> = (first + 1..attempts.end)

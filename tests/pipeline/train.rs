@@ -398,3 +398,33 @@ fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
         diffeo_ds::TerminationReason::Interrupted
     );
 }
+
+#[test]
+fn attempts_side_by_side_inside_rayon_jobs_finish_with_the_same_bits() {
+    use odemorph::settings::TrainSettings;
+    use rayon::prelude::*;
+    let (quick, scores) = quick_line_training();
+    let side_by_side = TrainSettings {
+        attempts: 2,
+        threads: 2,
+        collapse_fraction: 1e12,
+        ..quick.clone()
+    };
+    let alone = scores(&TrainSettings {
+        threads: 1,
+        ..side_by_side.clone()
+    });
+    // One run per worker of the global pool, as `lasa-bench` runs its jobs: every worker is
+    // busy with a run whose attempts need workers for their rollouts. Attempts on threads of
+    // their own would wait for a free worker forever here.
+    let runs: Vec<_> = (0..rayon::current_num_threads())
+        .into_par_iter()
+        .map(|_| scores(&side_by_side))
+        .collect();
+    for r in runs {
+        assert_eq!(
+            (r.0.to_bits(), r.1.to_bits(), r.2),
+            (alone.0.to_bits(), alone.1.to_bits(), alone.2)
+        );
+    }
+}
