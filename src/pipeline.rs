@@ -224,18 +224,42 @@ pub fn train_ds(
         )
         .context("training")?;
         report.attempt = attempt;
-        let error = diffeo_ds::rollout_error(&ds, demos);
-        let area = match (&error, selection) {
-            (Ok(e), Selection::RolloutArea) if e.is_finite() => {
-                Some(diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?)
+        let error = match diffeo_ds::rollout_error(&ds, demos) {
+            Ok(e) if e.is_finite() => e,
+            // Without sampling intervals there is no rollout to judge a collapse by.
+            Err(DsError::InvalidConfig(_)) if settings.attempts == 1 => {
+                return Ok(Attempt {
+                    ds,
+                    report,
+                    scores: None,
+                });
             }
-            _ => None,
+            Err(DsError::InvalidConfig(e)) => {
+                bail!(
+                    "attempts = {} needs rollouts to compare: {e}",
+                    settings.attempts
+                )
+            }
+            // A rollout that left the finite numbers: the worst attempt, never the kept one.
+            Ok(_) | Err(_) => f64::INFINITY,
+        };
+        let score = match selection {
+            Selection::RolloutArea if error.is_finite() => {
+                diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?
+            }
+            Selection::RolloutArea => f64::INFINITY,
+            Selection::Rollout => error,
+        };
+        // A non-finite score (NaN included) ranks last.
+        let score = if score.is_finite() {
+            score
+        } else {
+            f64::INFINITY
         };
         Ok(Attempt {
             ds,
             report,
-            error,
-            area,
+            scores: Some((error, score)),
         })
     };
     let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
@@ -250,38 +274,11 @@ pub fn train_ds(
         };
         let mut stop = false;
         for (attempt, outcome) in (next..end).zip(run_side_by_side(next..end, &run)) {
-            let Attempt {
-                ds,
-                report,
-                error,
-                area,
-            } = outcome?;
+            let Attempt { ds, report, scores } = outcome?;
             seconds += report.seconds;
-            let error = match error {
-                Ok(e) if e.is_finite() => e,
-                // Without sampling intervals there is no rollout to judge a collapse by.
-                Err(DsError::InvalidConfig(_)) if settings.attempts == 1 => {
-                    best = Some((ds, report, f64::NAN));
-                    break 'waves;
-                }
-                Err(DsError::InvalidConfig(e)) => {
-                    bail!(
-                        "attempts = {} needs rollouts to compare: {e}",
-                        settings.attempts
-                    )
-                }
-                // A rollout that left the finite numbers: the worst attempt, never the kept one.
-                Ok(_) | Err(_) => f64::INFINITY,
-            };
-            let score = match selection {
-                Selection::RolloutArea => area.unwrap_or(f64::INFINITY),
-                Selection::Rollout => error,
-            };
-            // A non-finite score (NaN included) ranks last.
-            let score = if score.is_finite() {
-                score
-            } else {
-                f64::INFINITY
+            let Some((error, score)) = scores else {
+                best = Some((ds, report, f64::NAN));
+                break 'waves;
             };
             stop |= report.termination == TerminationReason::Interrupted;
             if best.as_ref().is_none_or(|(_, _, s)| score < *s) {
@@ -311,13 +308,12 @@ fn attempts_side_by_side(settings: &TrainSettings) -> usize {
     }
 }
 
-/// One trained attempt with its rollout error and, when attempts are compared by it, its
-/// swept error area.
+/// One trained attempt with its rollout error and its score by `select_by` (infinite for a
+/// rollout that left the finite numbers); no scores when the data have no rollouts.
 struct Attempt {
     ds: DiffeoDs,
     report: TrainReport,
-    error: std::result::Result<f64, DsError>,
-    area: Option<f64>,
+    scores: Option<(f64, f64)>,
 }
 
 /// An observer that attempts training side by side share: one call at a time, and once it has
