@@ -1,7 +1,8 @@
 //! Benchmarks: (a) tape-free single point, (b) forward + backward with tangents on a batch vs a
-//! plain faer GEMM of the same shapes, (c) peak tape memory of (b) (printed).
+//! plain faer GEMM of the same shapes, (c) peak tape memory of (b) (printed), (d) tanh and its
+//! derivatives over one layer's pre-activations (256 rows of 64).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use faer::{Accum, Mat, Par};
 use neural_field::{Activation, Matrix, Network, NetworkSpec, Tape, Workspace};
 use std::hint::black_box;
@@ -147,5 +148,35 @@ fn bench_batch(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench_single_point, bench_batch);
+fn bench_activation(c: &mut Criterion) {
+    let z: Vec<f64> = (0..256 * 64)
+        .map(|i| 3.0 * ((i as f64) * 0.37).sin())
+        .collect();
+    let zeros = vec![0.0; z.len()];
+    let mut group = c.benchmark_group("tanh over 256 x 64");
+    group.bench_function("apply", |b| {
+        b.iter_batched_ref(
+            || z.clone(),
+            |v| Activation::Tanh.apply(v),
+            BatchSize::SmallInput,
+        )
+    });
+    group.bench_function("apply_d1", |b| {
+        b.iter_batched_ref(
+            || (z.clone(), zeros.clone()),
+            |(v, d1)| Activation::Tanh.apply_d1(v, d1),
+            BatchSize::SmallInput,
+        )
+    });
+    group.bench_function("apply_d1_d2", |b| {
+        b.iter_batched_ref(
+            || (z.clone(), zeros.clone(), zeros.clone()),
+            |(v, d1, d2)| Activation::Tanh.apply_d1_d2(v, d1, d2),
+            BatchSize::SmallInput,
+        )
+    });
+    group.finish();
+}
+
+criterion_group!(benches, bench_single_point, bench_batch, bench_activation);
 criterion_main!(benches);

@@ -278,6 +278,7 @@ impl ErrorNorm for Vec<f64> {
 }
 
 impl<const N: usize> State for [f64; N] {
+    #[inline]
     fn add_scaled_assign(&mut self, terms: &[(f64, &Self)]) {
         for (c, x) in terms {
             for (o, xi) in self.iter_mut().zip(x.iter()) {
@@ -285,8 +286,24 @@ impl<const N: usize> State for [f64; N] {
             }
         }
     }
+    #[inline]
     fn copy_from(&mut self, other: &Self) {
         *self = *other;
+    }
+    /// One pass in registers, accumulating left to right per component (the same arithmetic
+    /// as the provided method, without its term list).
+    #[inline]
+    fn set_combination<'a>(&mut self, base: &'a Self, terms: impl Iterator<Item = (f64, &'a Self)>)
+    where
+        Self: 'a,
+    {
+        let mut acc = *base;
+        for (c, x) in terms {
+            for (a, xi) in acc.iter_mut().zip(x) {
+                *a += c * xi;
+            }
+        }
+        *self = acc;
     }
     fn is_finite(&self) -> bool {
         self.iter().all(|v| v.is_finite())
