@@ -219,7 +219,49 @@ fn versus_ode_solvers(c: &mut Criterion) {
     g.bench_function("ode_solvers 0.6 (Dopri5, Vector4, Dense)", |b| {
         b.iter(|| black_box(run_ref(OutputType::Dense).0))
     });
+    // The same three with the right-hand side passed by name, so each solver can inline it.
+    g.bench_function("inlined rhs/ours (AdaptiveSolver, slices)", |b| {
+        b.iter(|| {
+            let mut y = p.y0.clone();
+            solver
+                .solve(problems::arenstorf_rhs, p.t0, p.t1, &mut y)
+                .unwrap();
+            black_box(y)
+        })
+    });
+    g.bench_function("inlined rhs/ours (generic, [f64; 4])", |b| {
+        let tab = Method::Dopri5.tableau();
+        let y0: [f64; 4] = p.y0.clone().try_into().unwrap();
+        b.iter(|| {
+            let f = |t: f64, y: &[f64; 4]| {
+                let mut d = [0.0; 4];
+                problems::arenstorf_rhs(t, y, &mut d);
+                d
+            };
+            black_box(solve_adaptive(&tab, f, p.t0, p.t1, y0, &opts).unwrap().y)
+        })
+    });
+    g.bench_function(
+        "inlined rhs/ode_solvers 0.6 (Dopri5, Vector4, Sparse)",
+        |b| {
+            b.iter(|| {
+                let mut st = Dopri5::new(InlinedArenstorf, p.t0, p.t1, p.t1 - p.t0, y0, TOL, TOL);
+                st.set_output(OutputType::Sparse);
+                st.integrate().unwrap();
+                black_box(*st.y_out().last().unwrap())
+            })
+        },
+    );
     g.finish();
+}
+
+/// Arenstorf's right-hand side called by name, for the reference crate.
+struct InlinedArenstorf;
+
+impl System<f64, Vector4<f64>> for InlinedArenstorf {
+    fn system(&self, t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
+        problems::arenstorf_rhs(t, y.as_slice(), dy.as_mut_slice());
+    }
 }
 
 criterion_group!(benches, arenstorf, neural, versus_ode_solvers);

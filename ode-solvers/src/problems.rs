@@ -189,20 +189,28 @@ pub fn arenstorf() -> Problem {
         t0: 0.0,
         t1: ARENSTORF_PERIOD,
         y0: vec![0.994, 0.0, 0.0, -2.00158510637908252240537862224],
-        rhs: |_t, y, dy| {
-            let mu = ARENSTORF_MU;
-            let mu1 = 1.0 - mu;
-            let r1 = (y[0] + mu).powi(2) + y[1] * y[1];
-            let r1 = r1 * r1.sqrt();
-            let r2 = (y[0] - mu1).powi(2) + y[1] * y[1];
-            let r2 = r2 * r2.sqrt();
-            dy[0] = y[2];
-            dy[1] = y[3];
-            dy[2] = y[0] + 2.0 * y[3] - mu1 * (y[0] + mu) / r1 - mu * (y[0] - mu1) / r2;
-            dy[3] = y[1] - 2.0 * y[2] - mu1 * y[1] / r1 - mu * y[1] / r2;
-        },
+        rhs: arenstorf_rhs,
         reference: Reference::AtEnd(&[0.994, 0.0, 0.0, -2.00158510637908252240537862224]),
     }
+}
+
+/// The right-hand side of [`arenstorf`] as a function item, so that a caller passing it by
+/// name (not through [`Problem::rhs_fn`]'s pointer) lets the compiler inline it.
+///
+/// # Panics
+/// If `y` or `dy` has fewer than 4 entries.
+#[inline]
+pub fn arenstorf_rhs(_t: f64, y: &[f64], dy: &mut [f64]) {
+    let mu = ARENSTORF_MU;
+    let mu1 = 1.0 - mu;
+    let r1 = (y[0] + mu).powi(2) + y[1] * y[1];
+    let r1 = r1 * r1.sqrt();
+    let r2 = (y[0] - mu1).powi(2) + y[1] * y[1];
+    let r2 = r2 * r2.sqrt();
+    dy[0] = y[2];
+    dy[1] = y[3];
+    dy[2] = y[0] + 2.0 * y[3] - mu1 * (y[0] + mu) / r1 - mu * (y[0] - mu1) / r2;
+    dy[3] = y[1] - 2.0 * y[2] - mu1 * y[1] / r1 - mu * y[1] / r2;
 }
 
 /// Lorenz system `σ = 10, ρ = 28, β = 8/3` from `(1, 1, 1)` on `[0, 10]`.
