@@ -1,16 +1,97 @@
 //! The `f64` hot path: in-place right-hand sides `rhs(t, &y, &mut dy)` on slices, with a
 //! workspace allocated once at construction and reused by every step and every solve. The
-//! loops are the crate's one stepper ([`crate::stepper`] internally) over `Vec<f64>` buffers.
+//! loops are the crate's one stepper ([`crate::stepper`] internally), over fixed-size arrays
+//! for dimensions 1–8 (each combination unrolled and kept in registers) and over `Vec<f64>`
+//! buffers above; the arithmetic, so the result, is the same either way.
 
 use crate::stepper::{self, AdaptiveWork, Observer, Work};
-use crate::{AdaptiveOptions, FixedSteps, SolveError, Stats, Tableau};
+use crate::{AdaptiveOptions, ErrorNorm, FixedSteps, SolveError, Stats, Tableau};
 
-/// The stepper's view of a slice right-hand side (`Vec<f64>` buffers deref to slices).
+/// The stepper's view of a slice right-hand side on the buffers' state type.
 #[inline]
-fn on_vecs(
+fn on_state<S: AsRef<[f64]> + AsMut<[f64]>>(
     mut rhs: impl FnMut(f64, &[f64], &mut [f64]),
-) -> impl FnMut(f64, &Vec<f64>, &mut Vec<f64>) {
-    move |t, y, dy| rhs(t, y, dy)
+) -> impl FnMut(f64, &S, &mut S) {
+    move |t, y, dy| rhs(t, y.as_ref(), dy.as_mut())
+}
+
+/// A state buffer as a slice (arrays and vectors alike).
+#[inline]
+fn view<S: AsRef<[f64]>>(s: &S) -> &[f64] {
+    s.as_ref()
+}
+
+/// A state buffer as a mutable slice.
+#[inline]
+fn view_mut<S: AsMut<[f64]>>(s: &mut S) -> &mut [f64] {
+    s.as_mut()
+}
+
+/// Stage and adaptive buffers of one state type.
+#[derive(Debug, Clone)]
+struct Buffers<S> {
+    ws: Work<S>,
+    aw: AdaptiveWork<S>,
+}
+
+impl<S: ErrorNorm> Buffers<S> {
+    fn new(tab: &Tableau, zero: S) -> Self {
+        Self {
+            ws: Work::new(tab, &zero),
+            aw: AdaptiveWork::new(&zero),
+        }
+    }
+}
+
+/// The buffers for a dimension: arrays up to 8, vectors above.
+#[derive(Debug, Clone)]
+enum ByDim {
+    D1(Buffers<[f64; 1]>),
+    D2(Buffers<[f64; 2]>),
+    D3(Buffers<[f64; 3]>),
+    D4(Buffers<[f64; 4]>),
+    D5(Buffers<[f64; 5]>),
+    D6(Buffers<[f64; 6]>),
+    D7(Buffers<[f64; 7]>),
+    D8(Buffers<[f64; 8]>),
+    Any(Buffers<Vec<f64>>),
+}
+
+/// Runs `$body` with `$b` bound to the buffers, whichever their state type.
+macro_rules! with_buffers {
+    ($bufs:expr, $b:ident => $body:expr) => {
+        match $bufs {
+            ByDim::D1($b) => $body,
+            ByDim::D2($b) => $body,
+            ByDim::D3($b) => $body,
+            ByDim::D4($b) => $body,
+            ByDim::D5($b) => $body,
+            ByDim::D6($b) => $body,
+            ByDim::D7($b) => $body,
+            ByDim::D8($b) => $body,
+            ByDim::Any($b) => $body,
+        }
+    };
+}
+
+impl ByDim {
+    fn new(tab: &Tableau, dim: usize) -> Self {
+        match dim {
+            1 => Self::D1(Buffers::new(tab, [0.0; 1])),
+            2 => Self::D2(Buffers::new(tab, [0.0; 2])),
+            3 => Self::D3(Buffers::new(tab, [0.0; 3])),
+            4 => Self::D4(Buffers::new(tab, [0.0; 4])),
+            5 => Self::D5(Buffers::new(tab, [0.0; 5])),
+            6 => Self::D6(Buffers::new(tab, [0.0; 6])),
+            7 => Self::D7(Buffers::new(tab, [0.0; 7])),
+            8 => Self::D8(Buffers::new(tab, [0.0; 8])),
+            n => Self::Any(Buffers::new(tab, vec![0.0; n])),
+        }
+    }
+
+    fn dim(&self) -> usize {
+        with_buffers!(self, b => view(&b.ws.y).len())
+    }
 }
 
 /// Fixed-step solver on `f64` slices with a reusable workspace (no allocation after `new`).
@@ -28,14 +109,14 @@ fn on_vecs(
 #[derive(Debug, Clone)]
 pub struct FixedStepper {
     tab: Tableau,
-    ws: Work<Vec<f64>>,
+    bufs: ByDim,
 }
 
 impl FixedStepper {
     /// A stepper for `tab` and states of length `dim`.
     pub fn new(tab: Tableau, dim: usize) -> Self {
         Self {
-            ws: Work::new(&tab, &vec![0.0; dim]),
+            bufs: ByDim::new(&tab, dim),
             tab,
         }
     }
@@ -47,7 +128,7 @@ impl FixedStepper {
 
     /// State dimension.
     pub fn dim(&self) -> usize {
-        self.ws.y.len()
+        self.bufs.dim()
     }
 
     /// One step `y ← y(t + h)` in place (`s` evaluations, no allocation, no finiteness check).
@@ -67,12 +148,14 @@ impl FixedStepper {
             self.dim(),
             "state length must equal the stepper's dim"
         );
-        let mut rhs = on_vecs(rhs);
-        let ws = &mut self.ws;
-        ws.y.copy_from_slice(y);
-        rhs(t, &ws.y, &mut ws.k[0]);
-        ws.stages(&self.tab, &mut rhs, t, h, t + h);
-        y.copy_from_slice(&ws.y1);
+        with_buffers!(&mut self.bufs, b => {
+            let mut rhs = on_state(rhs);
+            let ws = &mut b.ws;
+            view_mut(&mut ws.y).copy_from_slice(y);
+            rhs(t, &ws.y, &mut ws.k[0]);
+            ws.stages(&self.tab, &mut rhs, t, h, t + h);
+            y.copy_from_slice(view(&ws.y1));
+        })
     }
 
     /// Fixed-step solve from `(t0, y)` to `t1` over [`FixedSteps::grid`]; `y` holds the final
@@ -98,10 +181,13 @@ impl FixedStepper {
             "state length must equal the stepper's dim"
         );
         let grid = steps.grid(t0, t1)?;
-        self.ws.y.copy_from_slice(y);
-        let result = stepper::fixed(&self.tab, &mut self.ws, &mut on_vecs(rhs), &grid, |_, _| {});
-        y.copy_from_slice(&self.ws.y);
-        result
+        with_buffers!(&mut self.bufs, b => {
+            let ws = &mut b.ws;
+            view_mut(&mut ws.y).copy_from_slice(y);
+            let result = stepper::fixed(&self.tab, ws, &mut on_state(rhs), &grid, |_, _| {});
+            y.copy_from_slice(view(&ws.y));
+            result
+        })
     }
 }
 
@@ -111,13 +197,13 @@ struct Rows<'a> {
     dim: usize,
 }
 
-impl Observer<Vec<f64>> for Rows<'_> {
+impl<S: AsRef<[f64]>> Observer<S> for Rows<'_> {
     #[inline]
-    fn output(&mut self, i: usize, y: &Vec<f64>) {
-        self.out[i * self.dim..(i + 1) * self.dim].copy_from_slice(y);
+    fn output(&mut self, i: usize, y: &S) {
+        self.out[i * self.dim..(i + 1) * self.dim].copy_from_slice(view(y));
     }
     #[inline]
-    fn accepted(&mut self, _t: f64, _y: &Vec<f64>) {}
+    fn accepted(&mut self, _t: f64, _y: &S) {}
 }
 
 /// Adaptive solver on `f64` slices with a reusable workspace: after [`AdaptiveSolver::new`]
@@ -134,8 +220,7 @@ impl Observer<Vec<f64>> for Rows<'_> {
 #[derive(Debug, Clone)]
 pub struct AdaptiveSolver {
     tab: Tableau,
-    ws: Work<Vec<f64>>,
-    aw: AdaptiveWork<Vec<f64>>,
+    bufs: ByDim,
     opts: AdaptiveOptions,
 }
 
@@ -147,10 +232,8 @@ impl AdaptiveSolver {
     /// [`SolveError::InvalidInput`] for a fixed-step tableau or invalid options.
     pub fn new(tab: Tableau, dim: usize, opts: AdaptiveOptions) -> Result<Self, SolveError> {
         opts.validate(&tab, 0.0, 1.0)?;
-        let zero = vec![0.0; dim];
         Ok(Self {
-            ws: Work::new(&tab, &zero),
-            aw: AdaptiveWork::new(&zero),
+            bufs: ByDim::new(&tab, dim),
             tab,
             opts,
         })
@@ -163,7 +246,7 @@ impl AdaptiveSolver {
 
     /// State dimension.
     pub fn dim(&self) -> usize {
-        self.ws.y.len()
+        self.bufs.dim()
     }
 
     /// Adaptive solve from `(t0, y)` to `t1`; `y` holds the final state on success and is left
@@ -210,18 +293,20 @@ impl AdaptiveSolver {
             t_eval.len() * dim,
             "out must hold t_eval.len() · dim values"
         );
-        self.ws.y.copy_from_slice(y);
-        let stats = stepper::adaptive(
-            &self.tab,
-            &self.opts,
-            &mut self.ws,
-            &mut self.aw,
-            &mut on_vecs(rhs),
-            (t0, t1),
-            t_eval,
-            &mut Rows { out, dim },
-        )?;
-        y.copy_from_slice(&self.ws.y);
-        Ok(stats)
+        with_buffers!(&mut self.bufs, b => {
+            view_mut(&mut b.ws.y).copy_from_slice(y);
+            let stats = stepper::adaptive(
+                &self.tab,
+                &self.opts,
+                &mut b.ws,
+                &mut b.aw,
+                &mut on_state(rhs),
+                (t0, t1),
+                t_eval,
+                &mut Rows { out, dim },
+            )?;
+            y.copy_from_slice(view(&b.ws.y));
+            Ok(stats)
+        })
     }
 }
