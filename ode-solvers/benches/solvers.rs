@@ -3,7 +3,8 @@
 //!
 //! `cargo bench -p odemorph-ode-solvers --bench solvers -- --warm-up-time 1 --measurement-time 3`
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::measurement::WallTime;
+use criterion::{BenchmarkGroup, Criterion, criterion_group, criterion_main};
 use ode_solvers::problems::{self, Problem};
 use ode_solvers::{
     AdaptiveOptions, AdaptiveSolver, FixedStepper, FixedSteps, Method, solve_adaptive,
@@ -154,36 +155,87 @@ fn neural(c: &mut Criterion) {
     g.finish();
 }
 
-/// The reference crate's system trait around a problem's in-place right-hand side.
-struct RefSystem(fn(f64, &[f64], &mut [f64]));
+/// The reference crate's system trait around an in-place right-hand side: a function pointer
+/// (`Problem::rhs_fn`) or a function item it can inline.
+struct RefSystem<R>(R);
 
-impl System<f64, Vector4<f64>> for RefSystem {
+impl<R: Fn(f64, &[f64], &mut [f64])> System<f64, Vector4<f64>> for RefSystem<R> {
     fn system(&self, t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
         (self.0)(t, y.as_slice(), dy.as_mut_slice());
     }
 }
 
+/// The reference crate's output modes, by name: `Sparse` records every accepted step (its last
+/// entry is the end state); `Dense` with an output increment of the whole span records only two
+/// points.
+const REF_OUTPUTS: [&str; 2] = ["Sparse", "Dense"];
+
+/// One run of the reference `Dopri5` on Arenstorf with the output mode named `output`: the
+/// last output and the statistics.
+fn run_ref<R: Fn(f64, &[f64], &mut [f64])>(
+    rhs: R,
+    p: &Problem,
+    output: &str,
+) -> (Vector4<f64>, ode_solvers_ref::dop_shared::Stats) {
+    let y0 = Vector4::from_column_slice(&p.y0);
+    let mut st = Dopri5::new(RefSystem(rhs), p.t0, p.t1, p.t1 - p.t0, y0, TOL, TOL);
+    st.set_output(if output == "Sparse" {
+        OutputType::Sparse
+    } else {
+        OutputType::Dense
+    });
+    let stats = st.integrate().unwrap();
+    (*st.y_out().last().unwrap(), stats)
+}
+
+/// Ours (slices and generic `[f64; 4]`) and the reference (`Sparse` and `Dense` output) with
+/// the same right-hand side, under ids prefixed by `prefix`.
+fn dopri5_side_by_side<R: Fn(f64, &[f64], &mut [f64]) + Copy>(
+    g: &mut BenchmarkGroup<'_, WallTime>,
+    prefix: &str,
+    rhs: R,
+    p: &Problem,
+    opts: &AdaptiveOptions,
+) {
+    let mut solver = AdaptiveSolver::new(Method::Dopri5.tableau(), 4, opts.clone()).unwrap();
+    g.bench_function(format!("{prefix}ours (AdaptiveSolver, slices)"), |b| {
+        b.iter(|| {
+            let mut y = p.y0.clone();
+            solver.solve(rhs, p.t0, p.t1, &mut y).unwrap();
+            black_box(y)
+        })
+    });
+    g.bench_function(format!("{prefix}ours (generic, [f64; 4])"), |b| {
+        let tab = Method::Dopri5.tableau();
+        let y0: [f64; 4] = p.y0.clone().try_into().unwrap();
+        b.iter(|| {
+            let f = |t: f64, y: &[f64; 4]| {
+                let mut d = [0.0; 4];
+                rhs(t, y, &mut d);
+                d
+            };
+            black_box(solve_adaptive(&tab, f, p.t0, p.t1, y0, opts).unwrap().y)
+        })
+    });
+    for label in REF_OUTPUTS {
+        g.bench_function(
+            format!("{prefix}ode_solvers 0.6 (Dopri5, Vector4, {label})"),
+            |b| b.iter(|| black_box(run_ref(rhs, p, label).0)),
+        );
+    }
+}
+
 fn versus_ode_solvers(c: &mut Criterion) {
     let p: Problem = problems::arenstorf();
-    let rhs = p.rhs_fn();
-    let y0 = Vector4::from_column_slice(&p.y0);
     // Both: Hairer's DOPRI5 controller (PI, β = 0.04, safety 0.9, factors 0.2–10, HINIT).
     let opts = AdaptiveOptions::hairer(TOL, TOL);
     let mut solver = AdaptiveSolver::new(Method::Dopri5.tableau(), 4, opts.clone()).unwrap();
 
-    // `ode_solvers` output modes: `Sparse` records every accepted step (its last entry is the
-    // end state); `Dense` with an output increment of the whole span records only two points.
-    let run_ref = |out: OutputType| {
-        let mut st = Dopri5::new(RefSystem(rhs), p.t0, p.t1, p.t1 - p.t0, y0, TOL, TOL);
-        st.set_output(out);
-        let stats = st.integrate().unwrap();
-        (*st.y_out().last().unwrap(), stats)
-    };
     let mut y = p.y0.clone();
-    let s_ours = solver.solve(rhs, p.t0, p.t1, &mut y).unwrap();
+    let s_ours = solver.solve(p.rhs_fn(), p.t0, p.t1, &mut y).unwrap();
     println!("dopri5 at rtol = atol = {TOL:e} on arenstorf:\n  ours:        {s_ours:?} y = {y:?}");
-    for (label, out) in [("Sparse", OutputType::Sparse), ("Dense", OutputType::Dense)] {
-        let (y_ref, s_ref) = run_ref(out);
+    for label in REF_OUTPUTS {
+        let (y_ref, s_ref) = run_ref(p.rhs_fn(), &p, label);
         println!(
             "  ode_solvers ({label}): evals {} accepted {} rejected {} y = {:?}",
             s_ref.num_eval,
@@ -194,74 +246,11 @@ fn versus_ode_solvers(c: &mut Criterion) {
     }
 
     let mut g = c.benchmark_group("dopri5_vs_ode_solvers");
-    g.bench_function("ours (AdaptiveSolver, slices)", |b| {
-        b.iter(|| {
-            let mut y = p.y0.clone();
-            solver.solve(rhs, p.t0, p.t1, &mut y).unwrap();
-            black_box(y)
-        })
-    });
-    g.bench_function("ours (generic, [f64; 4])", |b| {
-        let tab = Method::Dopri5.tableau();
-        let y0: [f64; 4] = p.y0.clone().try_into().unwrap();
-        b.iter(|| {
-            let f = |t: f64, y: &[f64; 4]| {
-                let mut d = [0.0; 4];
-                rhs(t, y, &mut d);
-                d
-            };
-            black_box(solve_adaptive(&tab, f, p.t0, p.t1, y0, &opts).unwrap().y)
-        })
-    });
-    g.bench_function("ode_solvers 0.6 (Dopri5, Vector4, Sparse)", |b| {
-        b.iter(|| black_box(run_ref(OutputType::Sparse).0))
-    });
-    g.bench_function("ode_solvers 0.6 (Dopri5, Vector4, Dense)", |b| {
-        b.iter(|| black_box(run_ref(OutputType::Dense).0))
-    });
-    // The same three with the right-hand side passed by name, so each solver can inline it.
-    g.bench_function("inlined rhs/ours (AdaptiveSolver, slices)", |b| {
-        b.iter(|| {
-            let mut y = p.y0.clone();
-            solver
-                .solve(problems::arenstorf_rhs, p.t0, p.t1, &mut y)
-                .unwrap();
-            black_box(y)
-        })
-    });
-    g.bench_function("inlined rhs/ours (generic, [f64; 4])", |b| {
-        let tab = Method::Dopri5.tableau();
-        let y0: [f64; 4] = p.y0.clone().try_into().unwrap();
-        b.iter(|| {
-            let f = |t: f64, y: &[f64; 4]| {
-                let mut d = [0.0; 4];
-                problems::arenstorf_rhs(t, y, &mut d);
-                d
-            };
-            black_box(solve_adaptive(&tab, f, p.t0, p.t1, y0, &opts).unwrap().y)
-        })
-    });
-    g.bench_function(
-        "inlined rhs/ode_solvers 0.6 (Dopri5, Vector4, Sparse)",
-        |b| {
-            b.iter(|| {
-                let mut st = Dopri5::new(InlinedArenstorf, p.t0, p.t1, p.t1 - p.t0, y0, TOL, TOL);
-                st.set_output(OutputType::Sparse);
-                st.integrate().unwrap();
-                black_box(*st.y_out().last().unwrap())
-            })
-        },
-    );
+    // The right-hand side through a function pointer, as before; then passed by name
+    // (`problems::arenstorf_rhs`), so that each solver can inline it.
+    dopri5_side_by_side(&mut g, "", p.rhs_fn(), &p, &opts);
+    dopri5_side_by_side(&mut g, "inlined rhs/", problems::arenstorf_rhs, &p, &opts);
     g.finish();
-}
-
-/// Arenstorf's right-hand side called by name, for the reference crate.
-struct InlinedArenstorf;
-
-impl System<f64, Vector4<f64>> for InlinedArenstorf {
-    fn system(&self, t: f64, y: &Vector4<f64>, dy: &mut Vector4<f64>) {
-        problems::arenstorf_rhs(t, y.as_slice(), dy.as_mut_slice());
-    }
 }
 
 criterion_group!(benches, arenstorf, neural, versus_ode_solvers);
