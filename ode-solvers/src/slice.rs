@@ -27,7 +27,8 @@ fn view_mut<S: AsMut<[f64]>>(s: &mut S) -> &mut [f64] {
     s.as_mut()
 }
 
-/// Stage and adaptive buffers of one state type.
+/// Stage and adaptive buffers of one state type (a [`FixedStepper`] leaves the adaptive ones,
+/// four states, unused).
 #[derive(Debug, Clone)]
 struct Buffers<S> {
     ws: Work<S>,
