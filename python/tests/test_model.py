@@ -131,14 +131,14 @@ def test_a_callback_sees_every_step_and_can_stop_training(sshape):
     assert seen == [(0, i) for i in range(1, 6)]
     assert m.report["iterations_run"] == 5 and m.report["termination"] == "interrupted"
     # Two of the default three attempts train side by side on the default two threads; the
-    # first `False` stops both (the second may not have reached its first step), and the
-    # third never starts.
+    # first `False`, from whichever attempt reaches step 5 first, stops both (the other may
+    # not have reached its first step), and the third never starts.
     seen.clear()
     m = odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, **fit)
     for attempt in (0, 1):
         steps = [i for a, i in seen if a == attempt]
         assert steps == list(range(1, len(steps) + 1)) and len(steps) <= 5, seen
-    assert {a for a, _ in seen} <= {0, 1} and (0, 1) in seen, seen
+    assert {a for a, _ in seen} <= {0, 1} and any(i == 5 for _, i in seen), seen
     assert m.report["termination"] == "interrupted"
 
 
