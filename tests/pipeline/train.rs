@@ -363,10 +363,12 @@ fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
     use odemorph::settings::TrainSettings;
     use std::ops::ControlFlow;
     let (quick, _) = quick_line_training();
+    // Many more steps than a stop needs, so that attempt 1 cannot finish them all while a busy
+    // machine (the other tests run beside this one) holds attempt 0 back from its third step.
     let settings = TrainSettings {
         attempts: 3,
         threads: 2,
-        iterations: 50,
+        iterations: 500,
         ..quick
     };
     let sets = ShapeSet::load(lasa_data::Shape::Line)
@@ -385,11 +387,11 @@ fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
     .unwrap();
     let of = |a: usize| -> Vec<usize> { seen.iter().filter(|s| s.0 == a).map(|s| s.1).collect() };
     // Attempt 0 stopped at its third step; attempt 1 ran beside it and stopped with it (its
-    // steps are consecutive and far fewer than 50); attempt 2 never started.
+    // steps are consecutive and far fewer than 500); attempt 2 never started.
     assert_eq!(of(0), [1, 2, 3], "{seen:?}");
     let second = of(1);
     assert!(
-        second.len() < 50 && second.iter().copied().eq(1..=second.len()),
+        second.len() < 500 && second.iter().copied().eq(1..=second.len()),
         "{seen:?}"
     );
     assert!(of(2).is_empty() && seen.iter().all(|s| s.0 < 3), "{seen:?}");
