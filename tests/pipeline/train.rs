@@ -363,8 +363,9 @@ fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
     use odemorph::settings::TrainSettings;
     use std::ops::ControlFlow;
     let (quick, _) = quick_line_training();
-    // Many more steps than a stop needs, so that attempt 1 cannot finish them all while a busy
-    // machine (the other tests run beside this one) holds attempt 0 back from its third step.
+    // Many more steps than a stop needs, so that attempt 1 stays far from finishing them even
+    // when a busy machine (the other tests run beside this one) holds attempt 0 back from its
+    // third step.
     let settings = TrainSettings {
         attempts: 3,
         threads: 2,
