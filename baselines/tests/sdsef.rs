@@ -322,3 +322,24 @@ fn a_wall_clock_budget_stops_training_once_it_has_run_out() {
         Err(BaselineError::InvalidConfig(_))
     ));
 }
+
+#[test]
+fn a_saved_model_loads_back_and_bad_files_are_refused() {
+    let m = random_model(&small_config(), &[0.1, -0.2], 9, 0.05);
+    let text = serde_json::to_string(&m).unwrap();
+    let back: SdsEf = serde_json::from_str(&text).unwrap();
+    assert_eq!(back, m);
+    let (f, g) = (
+        m.velocity(&[0.3, 0.2]).unwrap(),
+        back.velocity(&[0.3, 0.2]).unwrap(),
+    );
+    assert!(f.iter().zip(&g).all(|(a, b)| a.to_bits() == b.to_bits()));
+    // One parameter too few, and a projection of the wrong length: errors, not later panics.
+    let mut saved: serde_json::Value = serde_json::from_str(&text).unwrap();
+    saved["params"].as_array_mut().unwrap().pop();
+    assert!(serde_json::from_value::<SdsEf>(saved).is_err());
+    let mut saved: serde_json::Value = serde_json::from_str(&text).unwrap();
+    saved["omega"][3].as_array_mut().unwrap().pop();
+    let err = serde_json::from_value::<SdsEf>(saved).unwrap_err();
+    assert!(err.to_string().contains("random projections"), "{err}");
+}

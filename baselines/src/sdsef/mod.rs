@@ -20,7 +20,8 @@
 //!
 //!   f(x) = (exp(σ(x)) + ε) · J_ψ(x)⁻¹ ẏ(ψ(x)),
 //!
-//! σ an MLP ℝᵈ → ℝ (2 hidden layers of 100 by default). f(x*) = 0 exactly, and
+//! σ an MLP ℝᵈ → ℝ (2 hidden layers of 100 by default), a [`neural_field::Network`] on `[x]`
+//! with one output ([`SdsEf::speed_net`]). f(x*) = 0 exactly, and
 //! V(x) = ‖ψ(x) − y*‖ decreases at unit rate along the continuous flow.
 //!
 //! **Training.** Smooth-L1 (Huber) loss on velocities, mean over all samples and coordinates;
@@ -44,7 +45,7 @@
 
 use std::f64::consts::{FRAC_PI_2, TAU};
 
-use neural_field::Activation;
+use neural_field::{Activation, Architecture, Init, Network, NetworkSpec, Workspace};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -60,8 +61,11 @@ pub use training::{FitReport, fit_sdsef};
 /// bits (not by changes of speed alone), so that saved benchmark trials of an older revision
 /// are recomputed rather than mixed with new ones. 1: libm's sin/cos and unfused coupling nets
 /// (to 2026-12-17); 2: the polynomial sin/cos and the fused hidden layer
-/// ([`neural_field::Tape::hidden_layer_jvp`]).
-pub const SDSEF_NUMERICS: u32 = 2;
+/// ([`neural_field::Tape::hidden_layer_jvp`]) (to 2026-12-21); 3: the speed MLP is a
+/// [`neural_field::Network`], whose tape-free path (used by [`SdsEf::speed`] and so by every
+/// rollout) adds the bias after fused multiply-adds. Training's arithmetic is that of 2, bit
+/// for bit (the same tape ops); rollouts move in the last bits.
+pub const SDSEF_NUMERICS: u32 = 3;
 
 /// Architecture and training settings of SDS-EF. The defaults are the official release's.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -159,7 +163,11 @@ impl SdsEfConfig {
 }
 
 /// A trained (or freshly initialised) SDS-EF model.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+///
+/// It serialises as its config, dimension, goal, random projections and flat parameters, and
+/// deserialising checks all of them (lengths, finiteness, the config).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(try_from = "SavedSdsEf", into = "SavedSdsEf")]
 pub struct SdsEf {
     config: SdsEfConfig,
     dim: usize,
@@ -169,9 +177,74 @@ pub struct SdsEf {
     /// Per net: the phases b + π/2 (cos z = sin(z + π/2), which lets the tape use its fused
     /// sin-with-tangents node).
     phase: Vec<Vec<f64>>,
-    params: Vec<f64>,
+    /// The coupling nets' weights W, net after net, each `features × d` row-major.
+    coupling: Vec<f64>,
+    /// The speed MLP σ: ℝᵈ → ℝ, an MLP on `[x]` (no time input) with one output.
+    speed: Network,
     /// ψ(x*), kept in step with the parameters.
     latent_goal: Vec<f64>,
+}
+
+/// What a saved [`SdsEf`] holds: everything but what follows from it (the speed net's
+/// layout, ψ(x*)).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct SavedSdsEf {
+    config: SdsEfConfig,
+    dim: usize,
+    goal: Vec<f64>,
+    omega: Vec<Vec<f64>>,
+    phase: Vec<Vec<f64>>,
+    params: Vec<f64>,
+}
+
+impl From<SdsEf> for SavedSdsEf {
+    fn from(m: SdsEf) -> Self {
+        let params = m.params();
+        Self {
+            config: m.config,
+            dim: m.dim,
+            goal: m.goal,
+            omega: m.omega,
+            phase: m.phase,
+            params,
+        }
+    }
+}
+
+impl TryFrom<SavedSdsEf> for SdsEf {
+    type Error = BaselineError;
+
+    fn try_from(s: SavedSdsEf) -> Result<Self, BaselineError> {
+        let (d, f) = (s.dim, s.config.features);
+        let nets = 2 * s.config.blocks;
+        if s.omega.len() != nets
+            || s.phase.len() != nets
+            || s.omega.iter().any(|o| o.len() != f * d)
+            || s.phase.iter().any(|p| p.len() != f)
+            || s.omega
+                .iter()
+                .chain(&s.phase)
+                .flatten()
+                .any(|v| !v.is_finite())
+        {
+            return Err(BaselineError::InvalidArgument(
+                "the random projections do not match the config".into(),
+            ));
+        }
+        Self::assemble(s.config, s.dim, &s.goal, s.omega, s.phase, &s.params)
+    }
+}
+
+impl PartialEq for SdsEf {
+    fn eq(&self, other: &Self) -> bool {
+        self.config == other.config
+            && self.dim == other.dim
+            && self.goal == other.goal
+            && self.omega == other.omega
+            && self.phase == other.phase
+            && self.coupling == other.coupling
+            && self.speed.params() == other.speed.params()
+    }
 }
 
 /// Box–Muller standard normal.
@@ -189,13 +262,6 @@ impl SdsEf {
     /// [`BaselineError::InvalidConfig`] for a bad config or `dim` = 0;
     /// [`BaselineError::InvalidArgument`] for a bad goal.
     pub fn new(dim: usize, goal: &[f64], config: &SdsEfConfig) -> Result<Self, BaselineError> {
-        config.check()?;
-        if dim == 0 {
-            return Err(BaselineError::InvalidConfig(
-                "the dimension must be at least 1".into(),
-            ));
-        }
-        check_rollout_args(dim, goal, 1.0)?;
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let f = config.features;
         let (mut omega, mut phase) = (Vec::new(), Vec::new());
@@ -211,6 +277,8 @@ impl SdsEf {
                     .collect(),
             );
         }
+        // The speed net's initial weights come from this stream too, each U(−1/√fan_in,
+        // 1/√fan_in), layer by layer (weight, then bias), as the release's PyTorch layers.
         let mut params = vec![0.0; 2 * config.blocks * f * dim];
         for (fan_in, fan_out) in speed_layers(dim, config) {
             let bound = 1.0 / (fan_in as f64).sqrt();
@@ -218,16 +286,47 @@ impl SdsEf {
                 (0..fan_in * fan_out + fan_out).map(|_| bound * (2.0 * rng.random::<f64>() - 1.0)),
             );
         }
+        Self::assemble(*config, dim, goal, omega, phase, &params)
+    }
+
+    /// A model from its parts, checked: `params` are the coupling weights, then the speed
+    /// net's.
+    fn assemble(
+        config: SdsEfConfig,
+        dim: usize,
+        goal: &[f64],
+        omega: Vec<Vec<f64>>,
+        phase: Vec<Vec<f64>>,
+        params: &[f64],
+    ) -> Result<Self, BaselineError> {
+        config.check()?;
+        if dim == 0 {
+            return Err(BaselineError::InvalidConfig(
+                "the dimension must be at least 1".into(),
+            ));
+        }
+        check_rollout_args(dim, goal, 1.0)?;
+        let speed = Network::new(speed_spec(dim, &config))
+            .map_err(|e| BaselineError::InvalidConfig(e.to_string()))?;
+        let n_coupling = 2 * config.blocks * config.features * dim;
+        if params.len() != n_coupling + speed.num_params() {
+            return Err(BaselineError::InvalidArgument(format!(
+                "{} parameters for a model with {}",
+                params.len(),
+                n_coupling + speed.num_params()
+            )));
+        }
         let mut model = Self {
-            config: *config,
+            config,
             dim,
             goal: goal.to_vec(),
             omega,
             phase,
-            params,
+            coupling: vec![0.0; n_coupling],
+            speed,
             latent_goal: Vec::new(),
         };
-        model.latent_goal = model.psi(goal);
+        model.set_params(params)?;
         Ok(model)
     }
 
@@ -249,12 +348,19 @@ impl SdsEf {
     /// Number of trainable parameters (coupling weights, then the speed MLP's layers, each
     /// weight `fan_in × fan_out` row-major followed by its bias).
     pub fn num_params(&self) -> usize {
-        self.params.len()
+        self.coupling.len() + self.speed.num_params()
     }
 
-    /// The flat trainable parameters.
-    pub fn params(&self) -> &[f64] {
-        &self.params
+    /// The flat trainable parameters (a copy, in the order of [`SdsEf::num_params`]).
+    pub fn params(&self) -> Vec<f64> {
+        let mut p = self.coupling.clone();
+        p.extend_from_slice(self.speed.params());
+        p
+    }
+
+    /// The speed MLP σ (input `[x]`, one output).
+    pub fn speed_net(&self) -> &Network {
+        &self.speed
     }
 
     /// Replaces the parameters.
@@ -262,11 +368,11 @@ impl SdsEf {
     /// # Errors
     /// [`BaselineError::InvalidArgument`] for a wrong length or a non-finite value.
     pub fn set_params(&mut self, params: &[f64]) -> Result<(), BaselineError> {
-        if params.len() != self.params.len() {
+        if params.len() != self.num_params() {
             return Err(BaselineError::InvalidArgument(format!(
                 "{} parameters for a model with {}",
                 params.len(),
-                self.params.len()
+                self.num_params()
             )));
         }
         if params.iter().any(|p| !p.is_finite()) {
@@ -274,7 +380,9 @@ impl SdsEf {
                 "a parameter is not finite".into(),
             ));
         }
-        self.params.copy_from_slice(params);
+        let (coupling, speed) = params.split_at(self.coupling.len());
+        self.coupling.copy_from_slice(coupling);
+        self.speed.set_params(speed);
         self.latent_goal = self.psi(&self.goal);
         Ok(())
     }
@@ -285,7 +393,7 @@ impl SdsEf {
 
     fn coupling_weights(&self, net: usize) -> &[f64] {
         let n = self.config.features * self.dim;
-        &self.params[net * n..(net + 1) * n]
+        &self.coupling[net * n..(net + 1) * n]
     }
 
     /// One coupling net at u: out = (1 − m) ⊙ Wᵀ cos(Ω u + b) and, if asked, ∂out/∂u (d × d).
@@ -440,26 +548,10 @@ impl SdsEf {
     #[track_caller]
     pub fn speed(&self, x: &[f64]) -> f64 {
         assert_eq!(x.len(), self.dim, "speed: wrong dimension");
-        let mut off = 2 * self.config.blocks * self.config.features * self.dim;
-        let layers = speed_layers(self.dim, &self.config);
-        let mut h = x.to_vec();
-        for (l, &(fan_in, fan_out)) in layers.iter().enumerate() {
-            let w = &self.params[off..off + fan_in * fan_out];
-            let b = &self.params[off + fan_in * fan_out..off + fan_in * fan_out + fan_out];
-            off += fan_in * fan_out + fan_out;
-            let mut next: Vec<f64> = b.to_vec();
-            for (i, hi) in h.iter().enumerate() {
-                for (o, n) in next.iter_mut().enumerate() {
-                    *n += hi * w[i * fan_out + o];
-                }
-            }
-            if l + 1 < layers.len() {
-                next.iter_mut()
-                    .for_each(|v| *v = self.config.speed_activation.value(*v));
-            }
-            h = next;
-        }
-        h[0].exp() + self.config.eps
+        let mut sigma = [0.0];
+        self.speed
+            .eval(x, 0.0, &mut sigma, &mut Workspace::new(&self.speed));
+        sigma[0].exp() + self.config.eps
     }
 
     /// The velocity f(x) = (exp(σ(x)) + ε) J_ψ(x)⁻¹ ẏ, ẏ = −(y − y*)/√(‖y − y*‖² + ε²).
@@ -486,6 +578,24 @@ impl SdsEf {
             return Err(BaselineError::Numerical("velocity is not finite".into()));
         }
         Ok(yd)
+    }
+}
+
+/// The speed MLP's spec: `speed_hidden_layers` × `speed_width` on `[x]`, one output. Its
+/// initial parameters are drawn by [`SdsEf::new`], so the spec's own seed and init are unused.
+fn speed_spec(dim: usize, c: &SdsEfConfig) -> NetworkSpec {
+    NetworkSpec {
+        architecture: Architecture::Mlp {
+            hidden_layers: c.speed_hidden_layers,
+            width: c.speed_width,
+        },
+        activation: c.speed_activation,
+        input_dim: dim,
+        seed: c.seed,
+        init: Init::Default,
+        spectral_norm: None,
+        output_dim: Some(1),
+        time_input: false,
     }
 }
 

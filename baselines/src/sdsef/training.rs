@@ -6,10 +6,10 @@ use neural_field::trainer::{
     self, NonFinite, Objective, Score, Selection, TerminationReason, TrainError, TrainerConfig,
     WeightDecay,
 };
-use neural_field::{Activation, LrSchedule, Matrix, Tape, TrainingData, Var};
+use neural_field::{Activation, LrSchedule, Matrix, NetParams, Tape, TrainingData, Var};
 use serde::{Deserialize, Serialize};
 
-use super::{SdsEf, SdsEfConfig, speed_layers};
+use super::{SdsEf, SdsEfConfig};
 use crate::demo::{Demonstration, training_data};
 use crate::error::BaselineError;
 
@@ -83,31 +83,15 @@ impl SdsEf {
         (y, cols)
     }
 
-    /// The parameter leaves: one per coupling net (`features × d`), then weight and bias of
-    /// each speed layer.
-    fn leaves(&self, tape: &mut Tape) -> Vec<Var> {
-        let (d, f) = (self.dim, self.config.features);
-        let mut out = Vec::new();
-        let mut off = 0;
-        for _ in 0..2 * self.config.blocks {
-            out.push(tape.leaf(Matrix::from_slice(f, d, &self.params[off..off + f * d])));
-            off += f * d;
-        }
-        for (fan_in, fan_out) in speed_layers(d, &self.config) {
-            out.push(tape.leaf(Matrix::from_slice(
-                fan_in,
-                fan_out,
-                &self.params[off..off + fan_in * fan_out],
-            )));
-            off += fan_in * fan_out;
-            out.push(tape.leaf(Matrix::from_slice(
-                1,
-                fan_out,
-                &self.params[off..off + fan_out],
-            )));
-            off += fan_out;
-        }
-        out
+    /// The parameter leaves: one per coupling net (`features × d`), then the speed net's.
+    fn leaves(&self, tape: &mut Tape) -> (Vec<Var>, NetParams) {
+        let n = self.config.features * self.dim;
+        let coupling = self
+            .coupling
+            .chunks_exact(n)
+            .map(|w| tape.leaf(Matrix::from_slice(self.config.features, self.dim, w)))
+            .collect();
+        (coupling, self.speed.params_on_tape(tape))
     }
 
     /// The Huber loss Σ over one chunk of rows and its parameter gradient, accumulated.
@@ -115,7 +99,7 @@ impl SdsEf {
         let d = self.dim;
         let b = x.len() / d;
         let mut tape = Tape::new();
-        let leaves = self.leaves(&mut tape);
+        let (leaves, speed) = self.leaves(&mut tape);
         let mut rows = x.to_vec();
         rows.extend_from_slice(&self.goal);
         let xa = tape.constant(Matrix::from_vec(b + 1, d, rows));
@@ -140,21 +124,8 @@ impl SdsEf {
         }
         let jac = tape.stack_cols(&jparts);
         let xhat = tape.rows_solve(jac, yd)?;
-        let mut h = tape.constant(Matrix::from_slice(b, d, x));
-        let n_layers = self.config.speed_hidden_layers + 1;
-        for l in 0..n_layers {
-            let z = tape.linear(
-                h,
-                leaves[2 * self.config.blocks + 2 * l],
-                leaves[2 * self.config.blocks + 2 * l + 1],
-                b,
-            );
-            h = if l + 1 < n_layers {
-                tape.activation(z, self.config.speed_activation)
-            } else {
-                z
-            };
-        }
+        let xb = tape.constant(Matrix::from_slice(b, d, x));
+        let (h, _) = self.speed.forward_tape(&mut tape, &speed, xb, 0.0, &[]);
         let sp = tape.exp(h);
         let sp = tape.affine(sp, 1.0, eps);
         let xd = tape.scale_rows(xhat, sp);
@@ -177,6 +148,7 @@ impl SdsEf {
                 .for_each(|(a, b)| *a += b);
             off += g.len();
         }
+        speed.accumulate_gradient(&grads, &mut grad[off..]);
         Ok(loss)
     }
 
@@ -193,7 +165,7 @@ impl SdsEf {
                 data.dim()
             )));
         }
-        let mut grad = vec![0.0; self.params.len()];
+        let mut grad = vec![0.0; self.num_params()];
         let mut loss = 0.0;
         // Samples at x* exactly: f(x*) = 0 independently of the parameters.
         let (mut xs, mut vs) = (Vec::new(), Vec::new());
@@ -280,7 +252,7 @@ impl Objective for SdsEfObjective<'_> {
     type Error = BaselineError;
 
     fn params(&self) -> Vec<f64> {
-        self.model.params.clone()
+        self.model.params()
     }
 
     fn update(&mut self, params: &[f64]) -> Result<(), BaselineError> {
