@@ -430,24 +430,42 @@ impl SdsEf {
         }
     }
 
-    /// ψ(x) and, if asked, J_ψ(x) (d × d row-major), block by block (chain rule).
-    fn psi_impl(&self, x: &[f64], mut jac: Option<&mut [f64]>) -> Vec<f64> {
+    /// Block k's scale s and translation t at the point `cur`: both coupling nets at
+    /// u = m_k ⊙ cur, with their Jacobians ∂s/∂u and ∂t/∂u (d × d) if asked.
+    fn block_nets(
+        &self,
+        k: usize,
+        cur: &[f64],
+        s: &mut [f64],
+        t: &mut [f64],
+        jacs: Option<(&mut [f64], &mut [f64])>,
+    ) {
+        let u: Vec<f64> = cur
+            .iter()
+            .enumerate()
+            .map(|(i, c)| self.mask(k, i) * c)
+            .collect();
+        let (ds, dt) = jacs.unzip();
+        self.coupling_net(k, 2 * k, &u, s, ds);
+        self.coupling_net(k, 2 * k + 1, &u, t, dt);
+    }
+
+    /// ψ(x), ln det J_ψ(x) = Σ_k Σᵢ s_{k,i} and, if asked, J_ψ(x) (d × d row-major), block by
+    /// block (chain rule).
+    fn psi_impl(&self, x: &[f64], mut jac: Option<&mut [f64]>) -> (Vec<f64>, f64) {
         let d = self.dim;
         let mut cur = x.to_vec();
-        let (mut s, mut t, mut u) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        let (mut s, mut t) = (vec![0.0; d], vec![0.0; d]);
         let (mut ds, mut dt) = (vec![0.0; d * d], vec![0.0; d * d]);
         if let Some(j) = jac.as_deref_mut() {
             j.fill(0.0);
             (0..d).for_each(|i| j[i * d + i] = 1.0);
         }
         let mut jb = vec![0.0; d * d];
+        let mut log_det = 0.0;
         for k in 0..self.config.blocks {
-            for i in 0..d {
-                u[i] = self.mask(k, i) * cur[i];
-            }
-            let want = jac.is_some();
-            self.coupling_net(k, 2 * k, &u, &mut s, want.then_some(&mut ds[..]));
-            self.coupling_net(k, 2 * k + 1, &u, &mut t, want.then_some(&mut dt[..]));
+            let jacs = jac.is_some().then_some((&mut ds[..], &mut dt[..]));
+            self.block_nets(k, &cur, &mut s, &mut t, jacs);
             if let Some(j) = jac.as_deref_mut() {
                 for i in 0..d {
                     let e = s[i].exp();
@@ -464,11 +482,12 @@ impl SdsEf {
                     }
                 }
             }
+            log_det += s.iter().sum::<f64>();
             for i in 0..d {
                 cur[i] = cur[i] * s[i].exp() + t[i];
             }
         }
-        cur
+        (cur, log_det)
     }
 
     /// ψ(x).
@@ -478,7 +497,7 @@ impl SdsEf {
     #[track_caller]
     pub fn psi(&self, x: &[f64]) -> Vec<f64> {
         assert_eq!(x.len(), self.dim, "psi: wrong dimension");
-        self.psi_impl(x, None)
+        self.psi_impl(x, None).0
     }
 
     /// ψ(x) and its Jacobian J_ψ(x) (d × d row-major).
@@ -489,7 +508,7 @@ impl SdsEf {
     pub fn psi_with_jacobian(&self, x: &[f64]) -> (Vec<f64>, Vec<f64>) {
         assert_eq!(x.len(), self.dim, "psi_with_jacobian: wrong dimension");
         let mut j = vec![0.0; self.dim * self.dim];
-        let y = self.psi_impl(x, Some(&mut j));
+        let (y, _) = self.psi_impl(x, Some(&mut j));
         (y, j)
     }
 
@@ -500,22 +519,7 @@ impl SdsEf {
     #[track_caller]
     pub fn log_det_jacobian(&self, x: &[f64]) -> f64 {
         assert_eq!(x.len(), self.dim, "log_det_jacobian: wrong dimension");
-        let d = self.dim;
-        let mut cur = x.to_vec();
-        let (mut s, mut t, mut u) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
-        let mut total = 0.0;
-        for k in 0..self.config.blocks {
-            for i in 0..d {
-                u[i] = self.mask(k, i) * cur[i];
-            }
-            self.coupling_net(k, 2 * k, &u, &mut s, None);
-            self.coupling_net(k, 2 * k + 1, &u, &mut t, None);
-            total += s.iter().sum::<f64>();
-            for i in 0..d {
-                cur[i] = cur[i] * s[i].exp() + t[i];
-            }
-        }
-        total
+        self.psi_impl(x, None).1
     }
 
     /// ψ⁻¹(y), analytic: blocks in reverse, x = (y − t(u)) ⊙ exp(−s(u)), u = m ⊙ y.
@@ -527,13 +531,9 @@ impl SdsEf {
         assert_eq!(y.len(), self.dim, "psi_inverse: wrong dimension");
         let d = self.dim;
         let mut cur = y.to_vec();
-        let (mut s, mut t, mut u) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
+        let (mut s, mut t) = (vec![0.0; d], vec![0.0; d]);
         for k in (0..self.config.blocks).rev() {
-            for i in 0..d {
-                u[i] = self.mask(k, i) * cur[i];
-            }
-            self.coupling_net(k, 2 * k, &u, &mut s, None);
-            self.coupling_net(k, 2 * k + 1, &u, &mut t, None);
+            self.block_nets(k, &cur, &mut s, &mut t, None);
             for i in 0..d {
                 cur[i] = (cur[i] - t[i]) * (-s[i]).exp();
             }
