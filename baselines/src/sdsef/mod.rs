@@ -431,23 +431,21 @@ impl SdsEf {
     }
 
     /// Block k's scale s and translation t at the point `cur`: both coupling nets at
-    /// u = m_k ⊙ cur, with their Jacobians ∂s/∂u and ∂t/∂u (d × d) if asked.
+    /// u = m_k ⊙ cur (written into the caller's buffer `u`), with their Jacobians ∂s/∂u and
+    /// ∂t/∂u (d × d) if asked.
     fn block_nets(
         &self,
         k: usize,
         cur: &[f64],
-        s: &mut [f64],
-        t: &mut [f64],
+        [u, s, t]: [&mut [f64]; 3],
         jacs: Option<(&mut [f64], &mut [f64])>,
     ) {
-        let u: Vec<f64> = cur
-            .iter()
-            .enumerate()
-            .map(|(i, c)| self.mask(k, i) * c)
-            .collect();
+        for (i, (ui, c)) in u.iter_mut().zip(cur).enumerate() {
+            *ui = self.mask(k, i) * c;
+        }
         let (ds, dt) = jacs.unzip();
-        self.coupling_net(k, 2 * k, &u, s, ds);
-        self.coupling_net(k, 2 * k + 1, &u, t, dt);
+        self.coupling_net(k, 2 * k, u, s, ds);
+        self.coupling_net(k, 2 * k + 1, u, t, dt);
     }
 
     /// ψ(x), ln det J_ψ(x) = Σ_k Σᵢ s_{k,i} and, if asked, J_ψ(x) (d × d row-major), block by
@@ -455,7 +453,7 @@ impl SdsEf {
     fn psi_impl(&self, x: &[f64], mut jac: Option<&mut [f64]>) -> (Vec<f64>, f64) {
         let d = self.dim;
         let mut cur = x.to_vec();
-        let (mut s, mut t) = (vec![0.0; d], vec![0.0; d]);
+        let (mut s, mut t, mut u) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
         let (mut ds, mut dt) = (vec![0.0; d * d], vec![0.0; d * d]);
         if let Some(j) = jac.as_deref_mut() {
             j.fill(0.0);
@@ -465,7 +463,7 @@ impl SdsEf {
         let mut log_det = 0.0;
         for k in 0..self.config.blocks {
             let jacs = jac.is_some().then_some((&mut ds[..], &mut dt[..]));
-            self.block_nets(k, &cur, &mut s, &mut t, jacs);
+            self.block_nets(k, &cur, [&mut u, &mut s, &mut t], jacs);
             if let Some(j) = jac.as_deref_mut() {
                 for i in 0..d {
                     let e = s[i].exp();
@@ -531,9 +529,9 @@ impl SdsEf {
         assert_eq!(y.len(), self.dim, "psi_inverse: wrong dimension");
         let d = self.dim;
         let mut cur = y.to_vec();
-        let (mut s, mut t) = (vec![0.0; d], vec![0.0; d]);
+        let (mut s, mut t, mut u) = (vec![0.0; d], vec![0.0; d], vec![0.0; d]);
         for k in (0..self.config.blocks).rev() {
-            self.block_nets(k, &cur, &mut s, &mut t, None);
+            self.block_nets(k, &cur, [&mut u, &mut s, &mut t], None);
             for i in 0..d {
                 cur[i] = (cur[i] - t[i]) * (-s[i]).exp();
             }
