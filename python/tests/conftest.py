@@ -38,8 +38,9 @@ def sshape():
     return odemorph.lasa.load("Sshape")
 
 
-# Small enough for a few seconds of training, large enough that the loss clearly falls.
-SHORT = dict(iterations=150, eval_every=50, layers=2, width=32, progress=False)
+# Small enough for a few seconds of training, large enough that the loss clearly falls. One
+# attempt: choosing among attempts has tests of its own, and each attempt costs rollouts.
+SHORT = dict(iterations=150, eval_every=50, layers=2, width=32, attempts=1, progress=False)
 
 
 @pytest.fixture(scope="session")

@@ -59,7 +59,7 @@ def test_fit_save_load_round_trips_bit_for_bit(sshape_model, tmp_path):
 
 def test_training_is_reproducible_for_a_seed(sshape):
     args = (sshape.positions, sshape.velocities)
-    kw = dict(dt=sshape.dt, iterations=20, eval_every=10, layers=1, width=8, progress=False)
+    kw = dict(dt=sshape.dt, iterations=20, eval_every=10, layers=1, width=8, attempts=1, progress=False)
     m1 = odemorph.DiffeoDS.fit(*args, seed=3, **kw)
     m2 = odemorph.DiffeoDS.fit(*args, seed=3, **kw)
     m3 = odemorph.DiffeoDS.fit(*args, seed=4, **kw)
@@ -147,7 +147,9 @@ def test_an_exception_in_the_callback_propagates(sshape):
         raise ZeroDivisionError("from the callback")
 
     with pytest.raises(ZeroDivisionError, match="from the callback"):
-        odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, dt=sshape.dt, iterations=5, progress=callback)
+        odemorph.DiffeoDS.fit(
+            sshape.positions, sshape.velocities, dt=sshape.dt, iterations=5, layers=1, width=8, progress=callback
+        )
 
 
 @pytest.mark.parametrize("with_callback", [False, True])

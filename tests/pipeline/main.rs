@@ -1,6 +1,7 @@
 //! Integration tests of the top crate's pipelines: they run the `odemorph` binary.
 //!
-//! One short training run (5 Adam steps on Sshape) is shared by every test that needs a model.
+//! One short training run (5 Adam steps on Sshape, one attempt) is shared by every test that
+//! needs a model. Choosing among attempts is tested in `train.rs` on a tiny field, in-process.
 
 mod check;
 mod compare;
@@ -34,9 +35,18 @@ pub fn run(args: &[&str]) -> Output {
 }
 
 /// The arguments of the shared short training run.
-pub const TRAIN_ARGS: [&str; 6] = ["train", "--shape", "Sshape", "--iters", "5", "--seed"];
+pub const TRAIN_ARGS: [&str; 8] = [
+    "train",
+    "--shape",
+    "Sshape",
+    "--iters",
+    "5",
+    "--attempts",
+    "1",
+    "--seed",
+];
 
-/// Trains once (5 steps on Sshape, seed 3) and returns the output directory.
+/// Trains once (5 steps on Sshape, one attempt, seed 3) and returns the output directory.
 pub fn trained() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {

@@ -47,7 +47,7 @@ fn train_writes_every_file() {
         "{cfg}"
     );
     let again = odemorph::settings::TrainSettings::from_toml(&cfg).unwrap();
-    assert_eq!(again.iterations, 5);
+    assert_eq!((again.iterations, again.attempts), (5, 1));
     // No temporary files are left behind.
     for e in std::fs::read_dir(dir).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().into_owned();
@@ -102,10 +102,10 @@ fn metrics_equal_those_recomputed_from_rollouts() {
         mean_mse,
         max_relative = 1e-12
     );
-    // Five Adam steps do lower the loss; one of the default three attempts is kept.
+    // Five Adam steps do lower the loss; the one attempt is the one kept.
     let t = &metrics["training"];
     assert!(t["final_loss"].as_f64().unwrap() < t["initial_loss"].as_f64().unwrap());
-    assert!(t["kept_attempt"].as_u64().unwrap() < 3, "{t}");
+    assert_eq!(t["kept_attempt"].as_u64(), Some(0), "{t}");
 }
 
 #[test]
@@ -189,7 +189,16 @@ fn field_prints_json_and_vanishes_at_the_target() {
 fn ctrl_c_stops_training_and_saves_the_best_model() {
     let dir = scratch("ctrlc");
     let child = odemorph()
-        .args(["train", "--shape", "Line", "--iters", "100000", "--out"])
+        .args([
+            "train",
+            "--shape",
+            "Line",
+            "--iters",
+            "100000",
+            "--attempts",
+            "1",
+            "--out",
+        ])
         .arg(&dir)
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::piped())
