@@ -407,11 +407,22 @@ pub fn trial_key(method: MethodKind, settings: &CompareSettings, pre: Preprocess
 }
 
 /// The trial saved at `path` if it was run with `key` (unreadable or stale files give none:
-/// they are recomputed).
+/// they are recomputed). A key saved before the trajectory term's path part had a key of its
+/// own matches the same settings with `trajectory_path_weight = 0`: those runs had no path
+/// part, and the weight 0 trains them again bit for bit (checked on Sshape seed 0 of
+/// `results/compare3`: the same monitor history to the last digit).
 pub fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
     let text = std::fs::read_to_string(path).ok()?;
     let trial: Trial = serde_json::from_str(&text).ok()?;
-    (trial.key == key).then_some(trial)
+    same_settings(&trial.key, key).then_some(trial)
+}
+
+/// The line of a key with the path part off; keys saved before it existed lack it.
+const NO_PATH_PART: &str = "\ntrajectory_path_weight = 0.0\n";
+
+/// Whether a saved trial's key stands for the settings of `key` ([`load_trial`]).
+fn same_settings(saved: &str, key: &str) -> bool {
+    saved == key || (key.contains(NO_PATH_PART) && saved == key.replacen(NO_PATH_PART, "\n", 1))
 }
 
 /// One method trained and scored on one shape, protocol and seed.

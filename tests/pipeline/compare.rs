@@ -8,8 +8,8 @@ use approx::assert_relative_eq;
 use baselines::{DmpConfig, MotionModel, SdsEfConfig};
 use lasa_data::Shape;
 use odemorph::compare::{
-    BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, SdsEfRelease, run_method,
-    trial_key,
+    BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, SdsEfRelease, load_trial,
+    run_method, trial_key,
 };
 use odemorph::settings::TrainSettings;
 
@@ -521,4 +521,41 @@ fn an_interrupted_ode_training_is_not_a_finished_trial() {
     )
     .unwrap_err();
     assert!(format!("{err:#}").contains("interrupted"), "{err:#}");
+}
+
+#[test]
+fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
+    // Saved on 2026-12-18 with the settings of then: one attempt, no path part.
+    let saved = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("results/compare3/trials/reproduction-ode-Sshape-seed0.json");
+    let then = TrainSettings {
+        threads: 1,
+        attempts: 1,
+        select_by: "rollout".into(),
+        trajectory_path_weight: 0.0,
+        ..TrainSettings::default()
+    };
+    let key_with = |ode: TrainSettings| {
+        let settings = CompareSettings { ode, ..tiny() };
+        trial_key(MethodKind::Ode, &settings, Preprocessing::Project)
+    };
+    let trial = load_trial(&saved, &key_with(then.clone())).expect("the old key matches");
+    assert_eq!((trial.shape.as_str(), trial.seed), ("Sshape", 0));
+    // Any other path weight, or any other setting, is not what that trial ran with.
+    for other in [
+        TrainSettings {
+            trajectory_path_weight: 1.0,
+            ..then.clone()
+        },
+        TrainSettings {
+            trajectory_path_weight: 0.5,
+            ..then.clone()
+        },
+        TrainSettings {
+            iterations: 1199,
+            ..then.clone()
+        },
+    ] {
+        assert!(load_trial(&saved, &key_with(other)).is_none());
+    }
 }
