@@ -420,9 +420,10 @@ pub fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
 /// The line of a key with the path part off; keys saved before it existed lack it.
 const NO_PATH_PART: &str = "\ntrajectory_path_weight = 0.0\n";
 
-/// Whether a saved trial's key stands for the settings of `key` ([`load_trial`]).
+/// Whether a saved trial's key stands for the settings of `key` ([`load_trial`]): the same
+/// key, or the same without the path-part line at weight 0.
 fn same_settings(saved: &str, key: &str) -> bool {
-    saved == key || (key.contains(NO_PATH_PART) && saved == key.replacen(NO_PATH_PART, "\n", 1))
+    saved == key || saved == key.replacen(NO_PATH_PART, "\n", 1)
 }
 
 /// One method trained and scored on one shape, protocol and seed.
