@@ -1,7 +1,9 @@
 //! `odemorph`: learn provably stable motions as ODE-driven diffeomorphic dynamical systems.
 //!
 //! The library half of the command-line tool: training settings ([`settings`]) and the fixed
-//! sets of names they and the flags take ([`names`]), the LASA pipeline ([`pipeline`]), the
+//! sets of names they and the flags take ([`names`]), the demonstrations a model trains on and
+//! records, from LASA or recorded files ([`demos`]), the training and scoring pipeline
+//! ([`pipeline`]), the
 //! comparison with the baselines ([`compare`]) and its report ([`report`]), the ablations
 //! ([`ablation`]), summary statistics ([`stats`]), figures ([`plot`]) and their streamlines
 //! ([`streamlines`]), the progress bar ([`progress`]), CSV output ([`csv_table`]) and one
@@ -19,6 +21,7 @@
 pub mod ablation;
 pub mod compare;
 pub mod csv_table;
+pub mod demos;
 pub mod names;
 pub mod pipeline;
 pub mod plot;

@@ -26,9 +26,10 @@ struct Cli {
 enum Command {
     /// Run one ODE solver on a canonical test problem and print the result as JSON.
     Ode(cli::ode::OdeArgs),
-    /// Train on a LASA shape; write model, config, metrics, rollouts and the field figure.
+    /// Train on a LASA shape or recorded demonstrations; write model, config, metrics, rollouts
+    /// and the field figure.
     Train(cli::train::TrainArgs),
-    /// Metrics (MSE, SEA, DTW, endpoint error) of a saved model on its LASA shape.
+    /// Metrics (MSE, SEA, DTW, endpoint error) of a saved model on the data it records.
     Eval(cli::eval::EvalArgs),
     /// The learned velocity f(x) of a saved model at one point, as JSON.
     Field(cli::field::FieldArgs),
@@ -36,13 +37,13 @@ enum Command {
     LasaBench(cli::bench::BenchArgs),
     /// The paper's ablations: solvers, architectures, Jacobian computation.
     Ablate(cli::ablate::AblateArgs),
-    /// Franka Panda forward kinematics: pose (row-major 4×4) and 6×7 Jacobian as JSON.
+    /// Franka (Panda or FR3) forward kinematics: pose (row-major 4×4) and 6×7 Jacobian as JSON.
     Fk(cli::kin::FkArgs),
-    /// Franka Panda inverse kinematics: a joint vector within limits as JSON.
+    /// Franka (Panda or FR3) inverse kinematics: a joint vector within limits as JSON.
     Ik(cli::kin::IkArgs),
-    /// Learn a 3-D Cartesian DS from one demonstration and run it on a simulated Panda at 1 kHz.
+    /// Learn a 3-D Cartesian DS from one demonstration and run it on a kinematically simulated Franka at 1 kHz.
     Reach(cli::reach::ReachArgs),
-    /// Convergence and Lyapunov check of a saved 2-D model from random and far-away starts (JSON).
+    /// Convergence and Lyapunov check of a saved model from random and far-away starts (JSON).
     Check(cli::check::CheckArgs),
     /// Re-save a version-1 model file (no checksum) as version 2, with a checksum.
     UpgradeModel(cli::upgrade::UpgradeArgs),

@@ -1,5 +1,6 @@
-//! The LASA pipeline: load and normalise a shape, train the diffeomorphic DS, roll it out from
-//! every demonstration's start and score the reproductions.
+//! The pipeline: train the diffeomorphic DS on demonstrations ([`crate::demos`]: LASA or
+//! recorded files), roll it out from every demonstration's start and score the reproductions;
+//! and [`ShapeSet`], the LASA shapes as the comparison and the Python package read them.
 
 use std::ops::ControlFlow;
 use std::path::Path;
@@ -7,14 +8,15 @@ use std::sync::{Mutex, PoisonError};
 
 use anyhow::{Context, Result, bail};
 use diffeo_ds::{
-    DiffeoDs, DsError, JacobianMode, Normalization, Progress, RolloutConfig, SavedModel,
-    TerminationReason, TrainReport, TrainingData,
+    DataRecord, DiffeoDs, DsError, JacobianMode, Normalization, Progress, RolloutConfig,
+    SavedModel, TerminationReason, TrainReport, TrainingData,
 };
-use lasa_data::{Normalized, Shape, ShapeData};
+use lasa_data::{DemoSet, Normalized, NormalizedSet, Shape, ShapeData};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::csv_table::CsvTable;
+use crate::demos::Demonstrations;
 use crate::settings::{MonitorKind, Sampling, Selection, TrainSettings};
 
 /// A shape's data in model (normalised) coordinates with its map back to millimetres.
@@ -42,15 +44,6 @@ impl ShapeSet {
             offset: self.normalized.origin.to_vec(),
             unit: "mm".into(),
         }
-    }
-
-    /// True if a model's normalisation is this shape's (to 1e-9 relative).
-    pub fn matches(&self, n: &Normalization) -> bool {
-        let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()));
-        close(n.scale, self.normalized.scale)
-            && n.offset.len() == 2
-            && close(n.offset[0], self.normalized.origin[0])
-            && close(n.offset[1], self.normalized.origin[1])
     }
 
     /// The training data of `settings` from all demonstrations (see [`training_sets`]).
@@ -92,16 +85,20 @@ pub struct TrainingSets {
 /// # Errors
 /// Empty or non-finite demonstrations.
 pub fn demos_data(data: &ShapeData) -> Result<TrainingData> {
-    let flat: Vec<(Vec<f64>, Vec<f64>, f64)> = data
+    set_data(&DemoSet::from_shape_data(data, String::new()))
+}
+
+/// Every demonstration of a demonstration set at full resolution, with its dt.
+///
+/// # Errors
+/// Empty or non-finite demonstrations.
+pub fn set_data(set: &DemoSet) -> Result<TrainingData> {
+    let refs: Vec<(&[f64], &[f64], f64)> = set
         .demos
         .iter()
-        .map(|d| (d.pos_flat(), d.vel_flat(), d.dt))
+        .map(|d| (d.pos.as_slice(), d.vel.as_slice(), d.dt))
         .collect();
-    let refs: Vec<(&[f64], &[f64], f64)> = flat
-        .iter()
-        .map(|(p, v, dt)| (p.as_slice(), v.as_slice(), *dt))
-        .collect();
-    Ok(TrainingData::from_demos(2, &refs)?)
+    Ok(TrainingData::from_demos(set.dim, &refs)?)
 }
 
 /// The training data of `settings` from the demonstrations `train`: all samples for
@@ -146,22 +143,25 @@ pub struct Trained {
     pub report: TrainReport,
 }
 
-/// Trains the DS on a shape. `observer` sees every iteration (Break stops; best kept).
+/// Trains the DS on demonstrations (normalised first; the target x* is the origin of the
+/// normalised data) and records them in the model. `observer` sees every iteration with the
+/// attempt's index (Break stops; best kept).
 ///
 /// # Errors
 /// Invalid settings, data problems, divergence.
-pub fn train_shape(
-    set: &ShapeSet,
+pub fn train_demos(
+    demos: &Demonstrations,
     settings: &TrainSettings,
     observer: impl FnMut(usize, &Progress) -> ControlFlow<()> + Send,
 ) -> Result<Trained> {
-    let sets = set.training_sets(settings)?;
-    // Normalised demonstrations all end at the origin: the target is x* = 0.
-    let (ds, report) = train_ds(&sets, &[0.0, 0.0], settings, observer)?;
+    let (normalized, normalization) = demos.normalized()?;
+    let sets = training_sets_of(set_data(&normalized.set)?, settings)?;
+    let (ds, report) = train_ds(&sets, &vec![0.0; demos.set.dim], settings, observer)?;
     Ok(Trained {
         model: SavedModel {
             ds,
-            normalization: Some(set.normalization()),
+            normalization: Some(normalization),
+            data: Some(demos.record.clone()),
         },
         report,
     })
@@ -444,12 +444,46 @@ pub fn rollout_2d(ds: &DiffeoDs, start: [f64; 2], dt: f64, steps: usize) -> Resu
     Ok(repro)
 }
 
+/// Rolls a model of any dimension out from `start` as [`rollout_2d`] does; the states
+/// row-major, `(steps + 1) × d`.
+///
+/// # Errors
+/// A failed or early-stopped rollout.
+pub fn rollout_flat(ds: &DiffeoDs, start: &[f64], dt: f64, steps: usize) -> Result<Vec<f64>> {
+    let path = ds
+        .rollout(
+            start,
+            &RolloutConfig {
+                mode: JacobianMode::Tangent,
+                ..RolloutConfig::euler(dt, steps)
+            },
+        )
+        .context("rolling out the model")?;
+    if path.len() != steps + 1 {
+        bail!(
+            "rollout stopped after {} of {} states",
+            path.len(),
+            steps + 1
+        );
+    }
+    Ok((0..path.len())
+        .flat_map(|i| path.state(i).to_vec())
+        .collect())
+}
+
+/// A metric that may be absent: NaN in memory, `null` in JSON (serde_json writes a NaN as
+/// `null`; this reads it back).
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
+}
+
 /// Metrics of one reproduction against its demonstration.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct DemoMetrics {
     /// Mean squared error (eq. 14).
     pub mse: f64,
-    /// Swept error area (eq. 15).
+    /// Swept error area (eq. 15); planar data only (NaN, `null` in JSON, otherwise).
+    #[serde(deserialize_with = "nan_if_null")]
     pub sea: f64,
     /// DTW distance divided by the warping-path length.
     pub dtw: f64,
@@ -468,6 +502,27 @@ impl DemoMetrics {
             sea: eval_metrics::swept_error_area(demo, repro)?,
             dtw: eval_metrics::dtw(demo, repro)?.mean(),
             endpoint_error: eval_metrics::endpoint_error(demo, repro)?,
+        })
+    }
+
+    /// Scores `repro` against `demo`, both `T × dim` row-major: the swept error area only for
+    /// `dim = 2` (NaN otherwise), the other metrics in any dimension. For 2-D data the same
+    /// numbers as [`DemoMetrics::score`].
+    ///
+    /// # Errors
+    /// Lengths differ or values are not finite.
+    pub fn score_flat(demo: &[f64], repro: &[f64], dim: usize) -> Result<Self> {
+        let a = eval_metrics::TrajectoryRef::new(demo, dim)?;
+        let b = eval_metrics::TrajectoryRef::new(repro, dim)?;
+        Ok(Self {
+            mse: eval_metrics::mse(a, b)?,
+            sea: if dim == 2 {
+                eval_metrics::swept_error_area(a, b)?
+            } else {
+                f64::NAN
+            },
+            dtw: eval_metrics::dtw(a, b)?.mean(),
+            endpoint_error: eval_metrics::endpoint_error(a, b)?,
         })
     }
 
@@ -506,13 +561,22 @@ pub struct MetricTable {
 /// What `metrics.json` holds.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct MetricsFile {
-    /// LASA shape name.
-    pub shape: String,
+    /// The data scored: the LASA shape's name, or the files.
+    pub data: String,
+    /// The LASA shape's name, for LASA data.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub shape: Option<String>,
+    /// Whether the data are the model's own training data (their sha256 is the recorded one).
+    pub training_data: bool,
+    /// The dimension d.
+    pub dim: usize,
     /// Metrics in normalised model units.
     pub normalized: MetricTable,
-    /// Metrics in millimetres (mm² for MSE and SEA).
-    pub mm: MetricTable,
-    /// The normalisation scale (mm per model unit).
+    /// Metrics in the data's units (`unit`; squared for MSE and SEA).
+    pub task: MetricTable,
+    /// The data's unit (`mm` for LASA).
+    pub unit: String,
+    /// The normalisation scale (data units per model unit).
     pub scale: f64,
     /// Rollout integrator and step.
     pub rollout: String,
@@ -559,66 +623,121 @@ impl From<&TrainReport> for TrainingSummary {
 
 /// Demonstrations, reproductions and their scores.
 pub struct Evaluation {
-    /// Demonstrations in model units.
-    pub demos: Vec<Vec<[f64; 2]>>,
+    /// The dimension d.
+    pub dim: usize,
+    /// The coordinates' names.
+    pub columns: Vec<String>,
+    /// Demonstrations in model units, `T × d` row-major each.
+    pub demos: Vec<Vec<f64>>,
     /// Reproductions from each demo's start, same length and time step.
-    pub repros: Vec<Vec<[f64; 2]>>,
+    pub repros: Vec<Vec<f64>>,
     /// Scores.
     pub metrics: MetricsFile,
 }
 
+impl Evaluation {
+    /// The demonstrations as planar points (2-D data).
+    pub fn demos_2d(&self) -> Vec<Vec<[f64; 2]>> {
+        planar(&self.demos)
+    }
+
+    /// The reproductions as planar points (2-D data).
+    pub fn repros_2d(&self) -> Vec<Vec<[f64; 2]>> {
+        planar(&self.repros)
+    }
+}
+
+fn planar(paths: &[Vec<f64>]) -> Vec<Vec<[f64; 2]>> {
+    paths
+        .iter()
+        .map(|p| p.chunks_exact(2).map(|c| [c[0], c[1]]).collect())
+        .collect()
+}
+
 /// Rolls the model out from every demonstration's start (Euler, the demo's dt, as many steps
-/// as the demo has samples minus one) and scores each reproduction.
+/// as the demo has samples minus one) and scores each reproduction. `data` are in the model's
+/// coordinates ([`Demonstrations::in_model_units`]), `training_data` says whether they are
+/// the ones it records.
 ///
 /// # Errors
-/// A dimension other than 2; a failed rollout.
-pub fn evaluate(ds: &DiffeoDs, set: &ShapeSet) -> Result<Evaluation> {
-    if ds.dim() != 2 {
-        bail!("LASA models are 2-D; this model has dimension {}", ds.dim());
+/// Data of another dimension than the model; a failed rollout.
+pub fn evaluate(
+    ds: &DiffeoDs,
+    demos: &Demonstrations,
+    data: &NormalizedSet,
+    training_data: bool,
+) -> Result<Evaluation> {
+    let set = &data.set;
+    if ds.dim() != set.dim {
+        bail!(
+            "the model has dimension {} but the data ({}) have dimension {}",
+            ds.dim(),
+            demos.label(),
+            set.dim
+        );
     }
-    let mut demos = Vec::new();
+    let mut out_demos = Vec::new();
     let mut repros = Vec::new();
     let mut per_demo = Vec::new();
-    let mut dt_used = set.normalized.data.dt;
-    for demo in &set.normalized.data.demos {
-        let steps = demo.pos.len() - 1;
+    let mut dt_used = 0.0;
+    for demo in &set.demos {
+        let steps = demo.len() - 1;
         dt_used = demo.dt;
-        let repro = rollout_2d(ds, demo.pos[0], demo.dt, steps)?;
-        per_demo.push(DemoMetrics::score(&demo.pos, &repro)?);
-        demos.push(demo.pos.clone());
+        let repro = rollout_flat(ds, demo.start(), demo.dt, steps)?;
+        per_demo.push(DemoMetrics::score_flat(&demo.pos, &repro, set.dim)?);
+        out_demos.push(demo.pos.clone());
         repros.push(repro);
     }
-    let scale = set.normalized.scale;
-    let mm: Vec<DemoMetrics> = per_demo.iter().map(|m| m.scaled(scale)).collect();
+    let scale = data.scale;
+    let task: Vec<DemoMetrics> = per_demo.iter().map(|m| m.scaled(scale)).collect();
     let metrics = MetricsFile {
-        shape: set.shape.name().to_string(),
+        data: demos.label(),
+        shape: demos.shape().map(|s| s.name().to_string()),
+        training_data,
+        dim: set.dim,
         normalized: MetricTable {
             mean: DemoMetrics::mean(&per_demo),
             per_demo,
         },
-        mm: MetricTable {
-            mean: DemoMetrics::mean(&mm),
-            per_demo: mm,
+        task: MetricTable {
+            mean: DemoMetrics::mean(&task),
+            per_demo: task,
         },
+        unit: demos.unit().to_string(),
         scale,
         rollout: format!("euler, dt = {dt_used} s, from each demonstration's start"),
         training: None,
     };
     Ok(Evaluation {
-        demos,
+        dim: set.dim,
+        columns: set.columns.clone(),
+        demos: out_demos,
         repros,
         metrics,
     })
 }
 
-/// `rollouts.csv`: `demo,step,demo_x,demo_y,repro_x,repro_y` in model units, full precision;
-/// `demo` is the demonstration's index in the file.
+/// `rollouts.csv`: `demo,step,demo_<c>…,repro_<c>…` for each coordinate c (LASA:
+/// `demo,step,demo_x,demo_y,repro_x,repro_y`) in model units, full precision; `demo` is the
+/// demonstration's index in the data.
 pub fn rollouts_csv(eval: &Evaluation) -> CsvTable {
-    let ids: Vec<usize> = (0..eval.demos.len()).collect();
-    rollouts_csv_of(&ids, &eval.demos, &eval.repros)
+    let mut header: Vec<String> = vec!["demo".into(), "step".into()];
+    header.extend(eval.columns.iter().map(|c| format!("demo_{c}")));
+    header.extend(eval.columns.iter().map(|c| format!("repro_{c}")));
+    let names: Vec<&str> = header.iter().map(String::as_str).collect();
+    let mut t = CsvTable::new(&names);
+    let d = eval.dim;
+    for (k, (demo, repro)) in eval.demos.iter().zip(&eval.repros).enumerate() {
+        for (i, (p, q)) in demo.chunks_exact(d).zip(repro.chunks_exact(d)).enumerate() {
+            let mut row = vec![k.to_string(), i.to_string()];
+            row.extend(p.iter().chain(q).map(|v| format!("{v:?}")));
+            t.push(row);
+        }
+    }
+    t
 }
 
-/// [`rollouts_csv`] for any demonstrations and reproductions, `ids[k]` naming pair k.
+/// [`rollouts_csv`] for planar demonstrations and reproductions, `ids[k]` naming pair k.
 pub fn rollouts_csv_of(
     ids: &[usize],
     demos: &[Vec<[f64; 2]>],
@@ -640,36 +759,59 @@ pub fn rollouts_csv_of(
     t
 }
 
-/// Finds the shape a model was trained on: `hint` if given (checked against the model's
-/// normalisation), else the bundled shape whose normalisation matches.
+/// The data a saved model records, read again and checked against the record: the same
+/// sha256, and for LASA data the same normalisation.
 ///
 /// # Errors
-/// A model without normalisation, a hint that does not match, or no matching shape.
-pub fn shape_of_model(model: &SavedModel, path: &Path, hint: Option<Shape>) -> Result<ShapeSet> {
-    let Some(norm) = &model.normalization else {
+/// A model without a record (saved before models recorded their data); training files that
+/// are missing or changed; a LASA file that changed.
+pub fn recorded_data(model: &SavedModel, path: &Path) -> Result<Demonstrations> {
+    let Some(record) = &model.data else {
         bail!(
-            "{}: the model has no LASA normalisation; pass --shape NAME",
+            "{}: the model records no training data (it was saved before models recorded \
+             them, or fitted from arrays), so there is nothing to score it against by default; \
+             name the data explicitly with --shape NAME or --demos PATH",
             path.display()
         );
     };
-    if let Some(shape) = hint {
-        let set = ShapeSet::load(shape)?;
-        if !set.matches(norm) {
-            bail!(
-                "{}: the model was not trained on shape {shape} (its normalisation differs)",
-                path.display()
-            );
+    let demos = match &record.source {
+        diffeo_ds::DataSource::Lasa { shape } => {
+            let shape: Shape = shape
+                .parse()
+                .map_err(|e| anyhow::anyhow!("{}: data record: {e}", path.display()))?;
+            Demonstrations::lasa(shape)?
         }
-        return Ok(set);
-    }
-    for shape in Shape::ALL {
-        let set = ShapeSet::load(shape)?;
-        if set.matches(norm) {
-            return Ok(set);
+        diffeo_ds::DataSource::Files { names } => {
+            let paths: Vec<std::path::PathBuf> = names.iter().map(Into::into).collect();
+            if let Some(missing) = paths.iter().find(|p| !p.exists()) {
+                bail!(
+                    "{}: the model was trained on {}, but {} is not there (paths are as given \
+                     to training, from the directory it ran in); run eval from there, or \
+                     name the files with --demos PATH",
+                    path.display(),
+                    crate::demos::describe(&record.source),
+                    missing.display()
+                );
+            }
+            Demonstrations::files_like(&paths, Some(record), crate::demos::FrameChoice::Auto)?
         }
+    };
+    check_same_data(record, &demos, path)?;
+    Ok(demos)
+}
+
+/// Refuses data whose sha256 is not the record's.
+fn check_same_data(record: &DataRecord, demos: &Demonstrations, path: &Path) -> Result<()> {
+    if demos.record.sha256 != record.sha256 {
+        bail!(
+            "{}: the training data ({}) have changed since the model was trained: sha256 {} \
+             recorded, {} now; to score the model on the data as they are, pass them with \
+             --demos PATH (or --shape NAME)",
+            path.display(),
+            crate::demos::describe(&record.source),
+            record.sha256,
+            demos.record.sha256
+        );
     }
-    bail!(
-        "{}: no bundled LASA shape has this model's normalisation; pass --shape NAME",
-        path.display()
-    )
+    Ok(())
 }

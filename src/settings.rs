@@ -250,7 +250,7 @@ fn is_default_speed_width(n: &usize) -> bool {
 }
 
 impl Default for TrainSettings {
-    /// The defaults (see the README for how they were chosen).
+    /// The defaults (docs/benchmark.md says how they were chosen).
     fn default() -> Self {
         Self {
             architecture: "mlp".into(),

@@ -1,5 +1,5 @@
-//! Measures the figures quoted in the README: DMP fit time and reproduction MSE on all 30 LASA
-//! shapes, and SDS-EF time per epoch at the release's architecture.
+//! Measures the figures quoted in `docs/baselines.md` and `docs/speed.md`: DMP fit time and
+//! reproduction MSE on all 30 LASA shapes, and SDS-EF time per epoch at the release's architecture.
 //!
 //! `cargo run -p odemorph-baselines --example measure -- [sdsef-epochs]` (the dev profile is opt-level 3).
 

@@ -55,7 +55,7 @@ pub struct DmpConfig {
     pub substeps: usize,
     /// Width factor κ of the basis functions: hᵢ = κ / (cᵢ₊₁ − cᵢ)² (4: on LASA Sshape, GShape,
     /// Angle and Snake it gave 3–8× lower reproduction MSE than κ = 1, and lower than κ = 2, 8,
-    /// 16; see the README).
+    /// 16; see `docs/baselines.md` in the repository).
     pub width_scale: f64,
     /// Forcing-term scaling of re-targeted rollouts ([`DmpScaling::PerAxis`]).
     #[serde(default)]

@@ -5,8 +5,10 @@ mod autograd;
 mod ds;
 mod error;
 mod flow;
+mod goal;
 mod integration;
 mod model_file;
+pub mod pose;
 mod rollout;
 mod speed;
 mod stability;
@@ -18,8 +20,12 @@ pub use autograd::inverse_flow_with_jacobian;
 pub use ds::{BATCH_CHUNK, DiffeoDs, JacobianMode, LatentDynamics};
 pub use error::DsError;
 pub use flow::{Flow, FlowJacobian, FlowWorkspace};
+pub use goal::MovedGoal;
 pub use integration::Integration;
-pub use model_file::{MODEL_FORMAT, MODEL_VERSION, Normalization, SavedModel, write_atomically};
+pub use model_file::{
+    DataRecord, DataSource, Frame, MODEL_FORMAT, MODEL_VERSION, Normalization, SavedModel,
+    write_atomically,
+};
 pub use neural_field::{DataError, DemoArrays};
 pub use rollout::{Rollout, RolloutConfig, TimeStepper};
 pub use speed::speed_network;

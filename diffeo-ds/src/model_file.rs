@@ -12,6 +12,12 @@
 //! that differ in one byte always hash differently; other changes collide with probability
 //! about 2⁻⁶⁴. It protects against damage, not against a deliberate forgery.
 //!
+//! **Data record.** A model records what it was trained on ([`DataRecord`]: the source, a
+//! sha256 of the raw data, the dimension and the [`Frame`]) under the key `data`, covered by the
+//! checksum like every other field. Version-2 files saved before the record existed have no
+//! `data` key and load with `data: None` (their checksums are unchanged: an absent key is not
+//! part of the canonical form); scoring such a model needs its data named explicitly.
+//!
 //! **Version 1** files (written before the checksum existed) are refused by [`SavedModel::load`]
 //! with a message saying so: their numbers cannot be verified, and loading them silently is
 //! exactly what the checksum is for. The explicit path is [`SavedModel::load_unverified_v1`]
@@ -48,13 +54,144 @@ pub struct Normalization {
     pub unit: String,
 }
 
-/// A saved model: the dynamical system plus how its coordinates relate to the task's.
+/// A saved model: the dynamical system plus how its coordinates relate to the task's, and what
+/// it was trained on.
 #[derive(Debug, Clone)]
 pub struct SavedModel {
     /// The learned system.
     pub ds: DiffeoDs,
     /// Coordinates' normalisation, if the data were normalised.
     pub normalization: Option<Normalization>,
+    /// The training data's record (absent in files saved before models recorded their data,
+    /// and for models trained on data without a source).
+    pub data: Option<DataRecord>,
+}
+
+/// What a model was trained on, stored in the model file (key `data`, under the checksum).
+///
+/// ```json
+/// "data": {"source": {"kind": "files", "names": ["demos/a.csv", "demos/b.csv"]},
+///          "sha256": "…64 hex digits…", "dim": 6,
+///          "frame": {"kind": "pose", "target_orientation": [1.0, 0.0, 0.0, 0.0]}}
+/// ```
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DataRecord {
+    /// Where the data came from.
+    pub source: DataSource,
+    /// sha256 of the raw data, 64 lower-case hex digits: each file in training order fed as its
+    /// byte length (a little-endian u64) followed by its bytes (`lasa_data::sha256_of_files`).
+    pub sha256: String,
+    /// The model's state dimension (6 for a pose: position and rotation vector).
+    pub dim: usize,
+    /// What the model's coordinates mean.
+    pub frame: Frame,
+}
+
+/// Where a model's training data came from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum DataSource {
+    /// A LASA shape, by its dataset name (`"Worm"`).
+    Lasa {
+        /// The shape's name.
+        shape: String,
+    },
+    /// Recorded files, as given to training (folders expanded), in training order.
+    Files {
+        /// The files' paths.
+        names: Vec<String>,
+    },
+}
+
+/// What a model's coordinates (in task units, before normalisation) mean.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "kind", rename_all = "lowercase", deny_unknown_fields)]
+pub enum Frame {
+    /// Task coordinates of any dimension in the data's own units (LASA: mm on the tablet).
+    Task,
+    /// A Cartesian position x, y, z in metres in the robot's base frame (d = 3).
+    Cartesian,
+    /// The joint angles q1 … q7 of a 7-joint arm in radians (d = 7).
+    Joint,
+    /// A hand pose as s = (p, r) (d = 6): position p in metres in the base frame and
+    /// r = Log(q*⁻¹ ⊗ q) in radians, the rotation vector of the orientation q relative to the
+    /// target orientation q*.
+    Pose {
+        /// q* as a unit quaternion (w, x, y, z).
+        target_orientation: [f64; 4],
+    },
+}
+
+impl Frame {
+    /// The model dimension the frame needs, if it fixes one (3, 7, 6).
+    pub fn required_dim(&self) -> Option<usize> {
+        match self {
+            Frame::Task => None,
+            Frame::Cartesian => Some(3),
+            Frame::Joint => Some(7),
+            Frame::Pose { .. } => Some(6),
+        }
+    }
+
+    /// The frame's name as the model file writes it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Frame::Task => "task",
+            Frame::Cartesian => "cartesian",
+            Frame::Joint => "joint",
+            Frame::Pose { .. } => "pose",
+        }
+    }
+}
+
+impl DataRecord {
+    /// Checks the record against a model of dimension `dim`: the same dimension, one the frame
+    /// allows, a 64-digit lower-case hex sha256, a finite unit target orientation.
+    ///
+    /// # Errors
+    /// A message saying what does not fit.
+    pub fn validate(&self, dim: usize) -> Result<(), String> {
+        if self.dim != dim {
+            return Err(format!(
+                "the data record says dimension {} but the model has dimension {dim}",
+                self.dim
+            ));
+        }
+        if let Some(need) = self.frame.required_dim()
+            && need != dim
+        {
+            return Err(format!(
+                "a {} frame has dimension {need}, the model {dim}",
+                self.frame.name()
+            ));
+        }
+        if self.sha256.len() != 64
+            || !self
+                .sha256
+                .bytes()
+                .all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))
+        {
+            return Err("the data record's sha256 is not 64 lower-case hex digits".into());
+        }
+        if let Frame::Pose {
+            target_orientation: q,
+        } = &self.frame
+        {
+            let norm = q.iter().map(|c| c * c).sum::<f64>().sqrt();
+            if !(norm.is_finite() && (norm - 1.0).abs() <= 1e-9) {
+                return Err(format!(
+                    "the pose frame's target orientation {q:?} is not a unit quaternion"
+                ));
+            }
+        }
+        if let DataSource::Files { names } = &self.source
+            && names.is_empty()
+        {
+            return Err("the data record names no file".into());
+        }
+        Ok(())
+    }
 }
 
 /// What [`SavedModel::read`] checks besides the contents.
@@ -82,6 +219,9 @@ struct ModelFile {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     speed: Option<Network>,
     normalization: Option<Normalization>,
+    /// What the model was trained on (absent in files saved before models recorded it).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    data: Option<DataRecord>,
     /// `fnv1a64:` and the hash of the canonical form (absent in version 1 and while hashing).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     checksum: Option<String>,
@@ -129,6 +269,7 @@ impl SavedModel {
             pin: self.ds.flow().pin().map(<[f64]>::to_vec),
             speed: self.ds.speed_network().cloned(),
             normalization: self.normalization.clone(),
+            data: self.data.clone(),
             checksum: None,
         };
         file.checksum = Some(file.checksum().map_err(cannot)?);
@@ -243,9 +384,15 @@ impl SavedModel {
                     .into(),
             ));
         }
+        if let Some(record) = &file.data {
+            record
+                .validate(ds.dim())
+                .map_err(|e| bad(format!("data record: {e}")))?;
+        }
         Ok(Self {
             ds,
             normalization: file.normalization,
+            data: file.data,
         })
     }
 }

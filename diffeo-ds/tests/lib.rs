@@ -4,6 +4,7 @@ mod arrays;
 mod batch;
 mod common;
 mod equilibrium;
+mod goal;
 mod gradient;
 mod invertibility;
 mod jacobian;

@@ -1,10 +1,13 @@
 //! Model files: round trip, atomic writes, and typed errors for bad files.
 
-use diffeo_ds::{DsError, JacobianMode, Normalization, SavedModel};
+use diffeo_ds::{DataRecord, DataSource, DsError, Frame, JacobianMode, Normalization, SavedModel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use crate::common::random_ds;
+
+/// A well-formed sha256 (of nothing in particular).
+const SHA: &str = "9f86d081884c7d659a2feaa0c55ad015a3bf4f1b2b0b822cd15d6c15b0f00a08";
 
 /// The file's text without its `"checksum": ...` line (and the comma before it).
 fn without_checksum(text: &str) -> String {
@@ -32,6 +35,7 @@ fn assert_bit_identical(a: &SavedModel, b: &SavedModel, what: &str) {
         "{what}"
     );
     assert_eq!(a.normalization, b.normalization, "{what}");
+    assert_eq!(a.data, b.data, "{what}");
     let speed = |m: &SavedModel| m.ds.speed_network().map(|n| (*n.spec(), bits(n.params())));
     assert_eq!(speed(a), speed(b), "{what}");
     for x in [[0.3, 0.1], [-0.4, 0.2]] {
@@ -54,6 +58,14 @@ fn every_flipped_byte_is_an_error_or_the_same_model() {
             scale: 97.2,
             offset: vec![1.0, -2.0],
             unit: "mm".into(),
+        }),
+        data: Some(DataRecord {
+            source: DataSource::Lasa {
+                shape: "Worm".into(),
+            },
+            sha256: SHA.into(),
+            dim: 2,
+            frame: Frame::Task,
         }),
     };
     let d = sub("flips");
@@ -122,6 +134,7 @@ fn version_one_files_need_the_explicit_path() {
     let model = SavedModel {
         ds: random_ds(2, 4, 10, vec![0.0, 0.1]),
         normalization: None,
+        data: None,
     };
     let d = sub("v1");
     let v2 = d.join("v2.json");
@@ -150,6 +163,7 @@ fn a_changed_digit_is_a_checksum_mismatch() {
     let model = SavedModel {
         ds: random_ds(2, 2, 10, vec![0.0, 0.0]),
         normalization: None,
+        data: None,
     };
     let d = sub("digit");
     let p = d.join("digit.json");
@@ -192,6 +206,7 @@ fn a_learned_speed_round_trips_bit_for_bit() {
     let model = SavedModel {
         ds,
         normalization: None,
+        data: None,
     };
     let path = sub("speed").join("model.json");
     model.save(&path).unwrap();
@@ -209,6 +224,7 @@ fn save_load_round_trip_reproduces_f_bit_for_bit() {
             offset: vec![0.0, 0.0],
             unit: "mm".into(),
         }),
+        data: None,
     };
     let path = dir().join("roundtrip.json");
     model.save(&path).unwrap();
@@ -239,6 +255,7 @@ fn bad_files_are_typed_errors() {
     let model = SavedModel {
         ds: random_ds(2, 2, 10, vec![0.0, 0.0]),
         normalization: None,
+        data: None,
     };
     let good = d.join("good.json");
     model.save(&good).unwrap();
@@ -286,4 +303,107 @@ fn bad_files_are_typed_errors() {
             other => panic!("{name}: expected a model-file error, got {other:?}"),
         }
     }
+}
+
+/// The data record round-trips, is covered by the checksum, and must fit the model; a file
+/// without one (saved before records existed) loads with none.
+#[test]
+fn the_data_record_round_trips_under_the_checksum_and_must_fit_the_model() {
+    let d = sub("record");
+    let pose = Frame::Pose {
+        target_orientation: [0.5, 0.5, -0.5, 0.5],
+    };
+    let record = DataRecord {
+        source: DataSource::Files {
+            names: vec!["demos/a.csv".into(), "demos/b.csv".into()],
+        },
+        sha256: SHA.into(),
+        dim: 6,
+        frame: pose.clone(),
+    };
+    let model = SavedModel {
+        ds: random_ds(6, 3, 6, vec![0.0; 6]),
+        normalization: None,
+        data: Some(record.clone()),
+    };
+    let path = d.join("pose.json");
+    model.save(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(
+        text.contains("\"kind\": \"files\"") && text.contains("\"kind\": \"pose\""),
+        "{text}"
+    );
+    assert_eq!(SavedModel::load(&path).unwrap().data, Some(record.clone()));
+    // Changing the record is a checksum mismatch, like changing a parameter.
+    std::fs::write(&path, text.replace("demos/b.csv", "demos/c.csv")).unwrap();
+    assert!(matches!(
+        SavedModel::load(&path),
+        Err(DsError::ChecksumMismatch { .. })
+    ));
+    // A record that does not fit the model is refused, whatever its checksum.
+    let refuse = |record: DataRecord, dim: usize, needle: &str| {
+        let m = SavedModel {
+            ds: random_ds(dim, 3, 6, vec![0.0; dim]),
+            normalization: None,
+            data: Some(record),
+        };
+        let p = d.join("bad.json");
+        m.save(&p).unwrap();
+        match SavedModel::load(&p) {
+            Err(DsError::ModelFile { reason, .. }) => assert!(reason.contains(needle), "{reason}"),
+            other => panic!("expected a model-file error, got {other:?}"),
+        }
+    };
+    refuse(
+        DataRecord {
+            dim: 3,
+            ..record.clone()
+        },
+        6,
+        "says dimension 3",
+    );
+    refuse(
+        DataRecord {
+            dim: 3,
+            ..record.clone()
+        },
+        3,
+        "a pose frame has dimension 6",
+    );
+    refuse(
+        DataRecord {
+            dim: 3,
+            frame: Frame::Joint,
+            ..record.clone()
+        },
+        3,
+        "joint frame has dimension 7",
+    );
+    refuse(
+        DataRecord {
+            sha256: "abc".into(),
+            ..record.clone()
+        },
+        6,
+        "64 lower-case hex",
+    );
+    refuse(
+        DataRecord {
+            frame: Frame::Pose {
+                target_orientation: [1.0, 1.0, 0.0, 0.0],
+            },
+            ..record.clone()
+        },
+        6,
+        "not a unit quaternion",
+    );
+    // Without a record the file has no `data` key, exactly as files saved before it existed.
+    let bare = SavedModel {
+        data: None,
+        ..model
+    };
+    bare.save(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(!text.contains("\"data\""));
+    assert_eq!(SavedModel::load(&path).unwrap().data, None);
 }

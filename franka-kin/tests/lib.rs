@@ -6,4 +6,5 @@ mod errors;
 mod fk;
 mod jacobian;
 mod position_ik;
+mod simulator;
 mod velocity_ik;

@@ -10,7 +10,7 @@ use crate::common::uniform_config;
 /// 1 000 targets from FK of uniform random configurations within the limits, solved from
 /// the default initial guess: at least 99.5 % converge, each with an FK-verified pose error
 /// ≤ 1e-6 m / 1e-6 rad and a configuration inside the limits. (Timings: see the
-/// `ik_stats` example and the README; none are asserted here.)
+/// `ik_stats` example and docs/speed.md; none are asserted here.)
 #[test]
 fn solves_random_reachable_targets() {
     for tool in [Tool::Flange, Tool::FrankaHand] {

@@ -140,9 +140,28 @@ fn dir_from_env(value: Option<std::ffi::OsString>) -> Option<PathBuf> {
 /// [`LasaError::Io`] if the file is missing or unreadable, [`LasaError::NotMat5`] if it is not
 /// a readable MAT v5 file, [`LasaError::Layout`] if it does not hold LASA data.
 pub fn load(shape: Shape) -> Result<ShapeData, LasaError> {
+    let (bytes, path) = source_bytes(shape)?;
+    mat5::parse(&bytes, shape, &path)
+}
+
+/// The bytes [`load`] parses for `shape` (`$LASA_DIR/<name>.mat` or the bundled copy) and the
+/// path that names them.
+///
+/// # Errors
+/// [`LasaError::Io`] if `LASA_DIR` is set and the file cannot be read.
+pub(crate) fn source_bytes(
+    shape: Shape,
+) -> Result<(std::borrow::Cow<'static, [u8]>, PathBuf), LasaError> {
     match lasa_dir() {
-        Some(dir) => load_from(dir, shape),
-        None => parse_mat(bundled_bytes(shape), shape, bundled_path(shape)),
+        Some(dir) => {
+            let path = dir.join(shape.file_name());
+            let bytes = std::fs::read(&path).map_err(|source| LasaError::Io {
+                path: path.clone(),
+                source,
+            })?;
+            Ok((bytes.into(), path))
+        }
+        None => Ok((bundled_bytes(shape).into(), bundled_path(shape))),
     }
 }
 

@@ -4,7 +4,7 @@ from typing import Callable, Literal, Mapping, Sequence, Union
 import numpy as np
 import numpy.typing as npt
 
-from . import lasa as lasa, metrics as metrics, panda as panda
+from . import demos as demos, lasa as lasa, metrics as metrics, panda as panda
 
 __version__: str
 
@@ -26,6 +26,7 @@ class DiffeoDS:
         seed: int = 0,
         normalization: Mapping[str, object] | None = None,
         progress: Progress | None = None,
+        data: demos.Demonstrations | None = None,
         **settings: Setting,
     ) -> DiffeoDS: ...
     @staticmethod

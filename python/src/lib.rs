@@ -5,6 +5,8 @@
 //! calls release the GIL; training checks for Ctrl-C between steps.
 
 mod arrays;
+mod control;
+mod demos;
 mod errors;
 mod kin;
 mod lasa;
@@ -17,6 +19,7 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _odemorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyDiffeoDs>()?;
+    m.add_class::<control::PyController>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     let py = m.py();
     for (name, add) in [
@@ -25,6 +28,7 @@ fn _odemorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
             lasa::register as fn(&Bound<'_, PyModule>) -> PyResult<()>,
         ),
         ("metrics", metrics::register),
+        ("demos", demos::register),
         ("panda", kin::register),
     ] {
         let sub = PyModule::new(py, name)?;

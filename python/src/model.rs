@@ -206,7 +206,12 @@ impl PyDiffeoDs {
     /// minibatches. The GIL is released while training; Ctrl-C stops after the current step
     /// and returns the best parameters seen (`report["termination"] == "interrupted"`).
     #[staticmethod]
-    #[pyo3(signature = (positions, velocities, *, dt = None, target = None, seed = 0, normalization = None, progress = None, **settings))]
+    ///
+    /// `data`: the `odemorph.demos.Demonstrations` the arrays are (`demos.load(path)`); the
+    /// model then records them as the CLI's `train --demos` does (source, sha256, dimension,
+    /// frame), and their normalisation and target are used unless given. The arrays must be
+    /// exactly its `positions` and `velocities`.
+    #[pyo3(signature = (positions, velocities, *, dt = None, target = None, seed = 0, normalization = None, progress = None, data = None, **settings))]
     #[allow(clippy::too_many_arguments)]
     fn fit(
         py: Python<'_>,
@@ -217,6 +222,7 @@ impl PyDiffeoDs {
         seed: u64,
         normalization: Option<Bound<'_, PyDict>>,
         progress: Option<Bound<'_, PyAny>>,
+        data: Option<PyRef<'_, crate::demos::Demonstrations>>,
         settings: Option<Bound<'_, PyDict>>,
     ) -> PyResult<Self> {
         if positions.len() != velocities.len() {
@@ -268,13 +274,20 @@ impl PyDiffeoDs {
             .map(|((p, v), dt)| (view2(p), view2(v), *dt))
             .collect();
         let full = TrainingData::from_arrays(&demos).map_err(|e| errors::ds(e.into()))?;
-        let target = match &target {
-            Some(t) => float_array(t, "target", &[1])?.as_slice()?.to_vec(),
-            None => full.mean_endpoint(),
+        if let Some(demos) = &data {
+            demos.check_arrays(&ps, &vs)?;
+        }
+        let target = match (&target, &data) {
+            (Some(t), _) => float_array(t, "target", &[1])?.as_slice()?.to_vec(),
+            (None, Some(demos)) => vec![0.0; demos.dim],
+            (None, None) => full.mean_endpoint(),
         };
-        let normalization = normalization
-            .map(|n| parse_normalization(&n, full.dim()))
-            .transpose()?;
+        let normalization = match (normalization, &data) {
+            (Some(n), _) => Some(parse_normalization(&n, full.dim())?),
+            (None, Some(demos)) => Some(demos.normalization.clone()),
+            (None, None) => None,
+        };
+        let record = data.as_ref().map(|demos| demos.record.clone());
         let mut watch = Watch {
             attempts: settings.attempts,
             bar: None,
@@ -301,7 +314,11 @@ impl PyDiffeoDs {
         }
         let (ds, report) = trained.map_err(errors::pipeline)?;
         Ok(Self {
-            model: SavedModel { ds, normalization },
+            model: SavedModel {
+                ds,
+                normalization,
+                data: record,
+            },
             report: Some(report),
         })
     }

@@ -107,8 +107,10 @@ def test_rollouts_of_one_start_and_many_agree(sshape_model):
 def test_metrics_of_python_rollouts_equal_the_cli_evaluation(cli, sshape, sshape_model, tmp_path):
     path = tmp_path / "model.json"
     sshape_model.save(path)
+    # A model fitted from arrays records no data source, so the CLI is told what to score.
     out = subprocess.run(
-        [str(cli), "eval", "--model", str(path), "--json"], check=True, capture_output=True, text=True
+        [str(cli), "eval", "--model", str(path), "--shape", "Sshape", "--json"],
+        check=True, capture_output=True, text=True,
     )
     table = json.loads(out.stdout)["normalized"]["per_demo"]
     for demo, dt, ref in zip(sshape.positions, sshape.dt, table):

@@ -51,11 +51,11 @@ pub struct BenchArgs {
     /// `official` (the SDS-EF release's pipeline).
     #[arg(long, default_value = "project", value_parser = NameParser::<Preprocessing>::new())]
     preprocessing: Preprocessing,
-    /// SDS-EF: maximum Adam steps (the release allows 5000; see the README for the schedule).
+    /// SDS-EF: maximum Adam steps (the release allows 5000; see docs/benchmark.md for the schedule).
     #[arg(long, default_value_t = 1000)]
     sdsef_epochs: usize,
     /// SDS-EF: Adam learning rate (the release's is 1e-4 over 5000 steps; 1e-3 suits the
-    /// shorter default schedule, see the README).
+    /// shorter default schedule, see docs/benchmark.md).
     #[arg(long, allow_negative_numbers = true, default_value_t = 1e-3)]
     sdsef_lr: f64,
     /// SDS-EF: evenly spaced training pairs per demonstration (the release's density ≈ 250).

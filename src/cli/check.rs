@@ -2,13 +2,17 @@
 //! starts in a box (by default [−1, 1]^d, twice the normalised data's extent) must reach x*
 //! and V(x) = ‖φ_1⁻¹(x) − y*‖²_K must fall at every step; starts far away (‖x₀‖ = 10, 10³,
 //! 10⁶) must converge or end with a typed error, and no rollout may hold NaN or ±∞.
+//! With `--goal` the same checks run on the system moved to that goal ([`MovedGoal`]).
 
 use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{Result, bail};
 use clap::{Args, ValueEnum};
-use diffeo_ds::{JacobianMode, PathCheck, PathOutcome, RolloutConfig, SavedModel, TimeStepper};
+use diffeo_ds::{
+    DataRecord, Frame, JacobianMode, MovedGoal, PathCheck, PathOutcome, RolloutConfig, SavedModel,
+    TimeStepper,
+};
 use odemorph::rng::SplitMix64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -31,7 +35,12 @@ pub struct CheckArgs {
     /// Random starts in the box.
     #[arg(long, default_value_t = 10_000)]
     starts: usize,
-    /// Half-width of the box of starts around x* (model units; the data span [−0.5, 0.5]).
+    /// A moved goal in the data's task units (x1,x2,...; a pose model: the position x,y,z in m):
+    /// check the system translated so that its equilibrium is there (starts around it).
+    #[arg(long, allow_hyphen_values = true, value_delimiter = ',')]
+    goal: Option<Vec<f64>>,
+    /// Half-width of the box of starts around x* or the --goal (model units; the data span
+    /// [−0.5, 0.5]).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true)]
     half_width: f64,
     /// Convergence radius ‖x − x*‖ <.
@@ -58,6 +67,28 @@ pub struct CheckArgs {
     /// Seed of the starts.
     #[arg(long, default_value_t = 0)]
     seed: u64,
+    /// Grid points per axis of the search for a pose model's largest sublevel set inside the
+    /// log map's domain (`diffeo_ds::pose::log_domain_level`).
+    #[arg(long, default_value_t = 5)]
+    log_domain_resolution: usize,
+}
+
+/// For a pose model: the largest level c whose sublevel set {V < c} stays inside the box of
+/// starts (positions) and the log map's domain ‖r‖ < π, where the guarantee holds for the pose.
+#[derive(Serialize)]
+struct PoseDomain {
+    /// The level c (grid estimate; the true one is at most this).
+    level: f64,
+    /// The state (m, rad) on the boundary where V is smallest.
+    argmin: [f64; 6],
+    /// Boundary states evaluated.
+    evaluated: usize,
+    /// The position box (m), per axis [lo, hi] (around the moved goal with `--goal`).
+    position_box: [[f64; 2]; 3],
+    /// Random starts with V(x₀) < level, where convergence of the pose is guaranteed.
+    starts_inside: usize,
+    /// Of those, the ones that converged with V falling at every step.
+    starts_inside_converged: usize,
 }
 
 /// Starts per lockstep batch.
@@ -154,7 +185,14 @@ struct Report {
     tolerance: f64,
     mode: &'static str,
     box_half_width: f64,
+    /// The moved goal (`--goal`) in model units, or the trained target x*.
+    goal: Vec<f64>,
+    /// Whether `goal` was moved from the trained target.
+    moved_goal: bool,
     random_starts: Group,
+    /// Pose models only: the sublevel set inside the log map's domain.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pose_log_domain: Option<PoseDomain>,
     far_away: Vec<FarGroup>,
     /// Every box start converged with V falling at every step, and every far start converged
     /// or ended with a typed error; no rollout held a non-finite state.
@@ -189,7 +227,13 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     let model = SavedModel::load(&args.model)?;
     let ds = &model.ds;
     let d = ds.dim();
-    let target = ds.target().to_vec();
+    let moved = match &args.goal {
+        Some(goal) => Some(MovedGoal::new(ds, goal_in_model_units(&model, goal)?)?),
+        None => None,
+    };
+    let target = moved
+        .as_ref()
+        .map_or_else(|| ds.target().to_vec(), |m| m.goal().to_vec());
     let config = RolloutConfig {
         stepper: match args.stepper {
             StepperArg::Euler => TimeStepper::Euler,
@@ -207,11 +251,42 @@ pub fn run(args: &CheckArgs) -> Result<()> {
     let check = |starts: &[f64]| -> Result<Vec<PathCheck>> {
         let parts: Vec<Vec<PathCheck>> = starts
             .par_chunks(CHUNK * d)
-            .map(|part| diffeo_ds::check_paths(ds, part, &config, CHUNK))
+            .map(|part| match &moved {
+                Some(m) => m.check_paths(part, &config, CHUNK),
+                None => diffeo_ds::check_paths(ds, part, &config, CHUNK),
+            })
             .collect::<Result<_, _>>()?;
         Ok(parts.into_iter().flatten().collect())
     };
-    let random_starts = Group::of(&check(&starts)?);
+    let random_paths = check(&starts)?;
+    let pose_log_domain = match &model.data {
+        Some(diffeo_ds::DataRecord {
+            frame: diffeo_ds::Frame::Pose { .. },
+            ..
+        }) => {
+            // A pose goal moves the position only (see `goal_in_model_units`), so V's sublevel
+            // sets and the log map's domain move with it: the original system's figures hold.
+            let original: Vec<f64> = match &moved {
+                Some(m) => starts
+                    .chunks_exact(d)
+                    .flat_map(|x| m.to_original(x))
+                    .collect(),
+                None => starts.clone(),
+            };
+            let mut domain = pose_domain(&model, &original, &random_paths, args)?;
+            if let Some(m) = &moved {
+                // Report the position box around the moved goal, in metres.
+                let scale = model.normalization.as_ref().map_or(1.0, |n| n.scale);
+                for (i, side) in domain.position_box.iter_mut().enumerate() {
+                    let shift = scale * (m.goal()[i] - ds.target()[i]);
+                    side.iter_mut().for_each(|b| *b += shift);
+                }
+            }
+            Some(domain)
+        }
+        _ => None,
+    };
+    let random_starts = Group::of(&random_paths);
     let mut far_away = Vec::new();
     for &radius in &args.far {
         let mut far = Vec::with_capacity(args.far_starts * d);
@@ -245,7 +320,10 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         tolerance: args.tolerance,
         mode: mode.name(),
         box_half_width: args.half_width,
+        goal: target.clone(),
+        moved_goal: moved.is_some(),
         random_starts,
+        pose_log_domain,
         far_away,
         passed,
         seconds: clock.elapsed().as_secs_f64(),
@@ -255,4 +333,89 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         bail!("check failed: see the JSON report on stdout");
     }
     Ok(())
+}
+
+/// The pose model's sublevel set inside the log domain, for the box of starts' positions, and
+/// which random starts lie in it.
+fn pose_domain(
+    model: &SavedModel,
+    starts: &[f64],
+    paths: &[PathCheck],
+    args: &CheckArgs,
+) -> Result<PoseDomain> {
+    let (scale, offset) = match &model.normalization {
+        Some(n) => (n.scale, n.offset.clone()),
+        None => (1.0, vec![0.0; 6]),
+    };
+    let target = model.ds.target();
+    let position_box: [[f64; 2]; 3] = std::array::from_fn(|i| {
+        let c = offset[i] + scale * target[i];
+        [c - scale * args.half_width, c + scale * args.half_width]
+    });
+    let found = diffeo_ds::pose::log_domain_level(
+        &model.ds,
+        model.normalization.as_ref(),
+        position_box,
+        args.log_domain_resolution,
+    )?;
+    let mut inside = 0;
+    let mut inside_converged = 0;
+    for (x0, path) in starts.chunks_exact(6).zip(paths) {
+        let (v, _) = model.ds.lyapunov(x0)?;
+        if v < found.level {
+            inside += 1;
+            if path.outcome == PathOutcome::Converged && path.lyapunov_decreasing {
+                inside_converged += 1;
+            }
+        }
+    }
+    Ok(PoseDomain {
+        level: found.level,
+        argmin: found.argmin,
+        evaluated: found.evaluated,
+        position_box,
+        starts_inside: inside,
+        starts_inside_converged: inside_converged,
+    })
+}
+
+/// A `--goal` given in the data's task units, in the model's (normalised) coordinates:
+/// (goal − offset) / scale. A pose model takes a position x, y, z (m): its goal orientation stays
+/// the trained one, whose log map the model's rotation coordinates are taken about.
+///
+/// # Errors
+/// A goal whose length is not the data's dimension (3 for a pose), or not finite.
+pub fn goal_in_model_units(model: &SavedModel, goal: &[f64]) -> Result<Vec<f64>> {
+    let d = model.ds.dim();
+    let pose = matches!(
+        model.data,
+        Some(DataRecord {
+            frame: Frame::Pose { .. },
+            ..
+        })
+    );
+    let expected = if pose { 3 } else { d };
+    if goal.len() != expected {
+        let what = if pose {
+            "a pose model's goal is a position x,y,z in m (its orientation stays the trained one)"
+        } else {
+            "one value per coordinate, in the data's task units"
+        };
+        bail!(
+            "--goal has {} values but the model needs {expected}: {what}",
+            goal.len()
+        );
+    }
+    if let Some(v) = goal.iter().find(|v| !v.is_finite()) {
+        bail!("--goal must be finite, got {v}");
+    }
+    let (scale, offset) = match &model.normalization {
+        Some(n) => (n.scale, n.offset.clone()),
+        None => (1.0, vec![0.0; d]),
+    };
+    let mut out = model.ds.target().to_vec();
+    for (i, g) in goal.iter().enumerate() {
+        out[i] = (g - offset[i]) / scale;
+    }
+    Ok(out)
 }

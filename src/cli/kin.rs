@@ -1,9 +1,28 @@
-//! `odemorph fk` and `odemorph ik`: Franka Panda kinematics for scripting, JSON on stdout.
+//! `odemorph fk` and `odemorph ik`: Franka Panda / FR3 kinematics for scripting, JSON on stdout.
 
 use anyhow::Result;
-use clap::Args;
-use franka_kin::{Arm, IkConfig, Tool, joints_from_slice, pose_from_row_major};
+use clap::{Args, ValueEnum};
+use franka_kin::{Arm, IkConfig, RobotModel, Tool, joints_from_slice, pose_from_row_major};
 use serde::Serialize;
+
+/// Which Franka arm (`--robot`): the two share the DH table, not the limits.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, ValueEnum)]
+pub enum Robot {
+    /// Franka Emika Panda (FER).
+    #[default]
+    Panda,
+    /// Franka Research 3.
+    Fr3,
+}
+
+impl From<Robot> for RobotModel {
+    fn from(r: Robot) -> Self {
+        match r {
+            Robot::Panda => RobotModel::Panda,
+            Robot::Fr3 => RobotModel::Fr3,
+        }
+    }
+}
 
 /// Arguments of `odemorph fk`.
 #[derive(Debug, Args)]
@@ -19,6 +38,9 @@ pub struct FkArgs {
     /// Report the Franka Hand TCP instead of the flange.
     #[arg(long)]
     tcp: bool,
+    /// The arm: its limits decide `within_limits`.
+    #[arg(long, value_enum, default_value_t = Robot::Panda)]
+    robot: Robot,
 }
 
 /// Arguments of `odemorph ik`.
@@ -46,15 +68,15 @@ pub struct IkArgs {
     /// The target is the Franka Hand TCP instead of the flange.
     #[arg(long)]
     tcp: bool,
+    /// The arm: the solution lies within its joint limits.
+    #[arg(long, value_enum, default_value_t = Robot::Panda)]
+    robot: Robot,
 }
 
-fn arm(tcp: bool) -> Arm {
-    let arm = Arm::panda();
-    if tcp {
-        arm.with_tool(Tool::FrankaHand)
-    } else {
-        arm
-    }
+/// The arm of `robot`, reporting the Franka Hand TCP when `tcp`, else the flange.
+pub fn arm(robot: Robot, tcp: bool) -> Arm {
+    let tool = if tcp { Tool::FrankaHand } else { Tool::Flange };
+    Arm::new(robot.into(), tool)
 }
 
 #[derive(Serialize)]
@@ -63,7 +85,7 @@ struct FkOut {
     t: Vec<f64>,
     #[serde(rename = "J")]
     j: Vec<Vec<f64>>,
-    /// Every joint within the Panda's position limits.
+    /// Every joint within the arm's position limits.
     within_limits: bool,
     /// The joints outside their limits, 1-based as in Franka's documentation.
     violating_joints: Vec<usize>,
@@ -72,7 +94,7 @@ struct FkOut {
 /// Runs `odemorph fk`.
 pub fn run_fk(args: &FkArgs) -> Result<()> {
     let q = joints_from_slice(&args.q)?;
-    let a = arm(args.tcp).fk_arrays(&q)?;
+    let a = arm(args.robot, args.tcp).fk_arrays(&q)?;
     let out = FkOut {
         t: a.t.to_vec(),
         j: a.j.iter().map(|r| r.to_vec()).collect(),
@@ -94,7 +116,7 @@ struct IkOut {
 
 /// Runs `odemorph ik`.
 pub fn run_ik(args: &IkArgs) -> Result<()> {
-    let arm = arm(args.tcp);
+    let arm = arm(args.robot, args.tcp);
     let initial = args.initial.as_deref().map(joints_from_slice).transpose()?;
     let config = IkConfig::default();
     let sol = match &args.position {

@@ -1,9 +1,11 @@
 //! `odemorph reach`: learn a 3-D Cartesian DS from one demonstration (CSV `t,x,y,z`, metres,
-//! ending at the target) and run it on a kinematically simulated Franka Panda at 1 kHz:
-//! ẋ = f(x) clipped to a speed limit, mapped to q̇ by damped-least-squares velocity IK with the
-//! hand orientation held, each command rate-limited to the Panda's joint velocity, acceleration
-//! and jerk limits (as libfranka requires of a commanded trajectory), q integrated and checked
-//! against the joint limits.
+//! ending at the target) and run it on a kinematically simulated Franka Panda or FR3 at 1 kHz:
+//! each tick is the robot controller's (`robot_control::Controller`, the same call that drives
+//! a real arm or the physics simulation): ẋ = f(x) clipped to a speed limit, mapped to q̇ by
+//! damped-least-squares velocity IK with the hand orientation held, each command limited to the
+//! arm's joint position, velocity, acceleration and jerk limits with the controller's margins
+//! (as libfranka requires of a commanded trajectory); q integrated and checked against the
+//! joint limits. It is the fast in-process kinematic check: no dynamics, no robot interface.
 //!
 //! Three scenarios (the paper's): reproduce from the demonstration's start, converge from new
 //! starts, recover from mid-motion pushes; `--trials` each.
@@ -12,11 +14,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result, bail};
 use clap::Args;
-use diffeo_ds::{DiffeoDs, JacobianMode, LatentDynamics, TrainingData};
-use franka_kin::{
-    Arm, IkConfig, JointVector, NullSpaceObjective, Pose, READY_POSE, StepLimits, Task, Tool,
-    VelocityIkConfig,
-};
+use diffeo_ds::{DiffeoDs, LatentDynamics, TrainingData};
+use franka_kin::{IkConfig, JointVector, Pose, READY_POSE, Task, VelocityIkConfig};
 use nalgebra::{Translation3, Vector3};
 use odemorph::plot::{self, Figure};
 use odemorph::progress::{self, Bar};
@@ -24,8 +23,10 @@ use odemorph::rng::SplitMix64;
 use odemorph::settings::{TrainFlags, TrainSettings};
 use plotters::coord::Shift;
 use plotters::prelude::*;
+use robot_control::{Controller, ControllerConfig};
 use serde::Serialize;
 
+use super::kin::{Robot, arm as robot_arm};
 use super::train::prepare_out_dir;
 
 /// Arguments of `odemorph reach`.
@@ -46,61 +47,57 @@ pub struct ReachArgs {
     /// Output directory.
     #[arg(long, default_value = "runs/reach")]
     out: PathBuf,
+    /// The simulated arm (its joint limits and the limiter's).
+    #[arg(long, value_enum, default_value_t = Robot::Panda)]
+    robot: Robot,
     #[command(flatten)]
     flags: TrainFlags,
 }
-
-/// Fraction of the Panda's q̈_max and q⃛_max the 1 kHz rate limiter allows: libfranka rejects a
-/// command that reaches a limit, so the loop keeps a 10 % margin below both.
-const RATE_LIMIT_FRACTION: f64 = 0.9;
 
 /// The bundled example: a 4 s minimum-jerk reach of 0.53 m along a bowed path, from
 /// (0.45, −0.30, 0.50) m to (0.55, 0.15, 0.25) m in the Panda's base frame, sampled at 100 Hz.
 const DEFAULT_DEMO: &str = "assets/reach_demo.csv";
 
-/// Reads `t,x,y,z` rows.
-fn read_demo(path: &Path) -> Result<(Vec<f64>, Vec<[f64; 3]>)> {
+/// Reads the demonstration (a CSV `t,x,y,z`, read as `train --demos` reads one) and the
+/// record a model trained on it keeps.
+fn read_demo(path: &Path) -> Result<(Vec<f64>, Vec<[f64; 3]>, diffeo_ds::DataRecord)> {
     // The bundled demonstration is also compiled in, so the default works from any directory.
-    let text = if path == Path::new(DEFAULT_DEMO) && !path.exists() {
-        include_str!("../../assets/reach_demo.csv").to_string()
+    let bytes = if path == Path::new(DEFAULT_DEMO) && !path.exists() {
+        include_bytes!("../../assets/reach_demo.csv").to_vec()
     } else {
-        std::fs::read_to_string(path)
+        std::fs::read(path)
             .with_context(|| format!("cannot read demonstration {}", path.display()))?
     };
-    let mut lines = text.lines().filter(|l| !l.trim().is_empty());
-    let header = lines.next().unwrap_or("");
-    if header.replace(' ', "") != "t,x,y,z" {
+    let file = lasa_data::parse_csv(&bytes, path)?;
+    if file.layout() != lasa_data::Layout::Cartesian {
         bail!(
-            "{}: the header must be `t,x,y,z`, got `{header}`",
-            path.display()
+            "{}: reach needs a Cartesian demonstration, header `t,x,y,z` (s, m); got `t,{}`",
+            path.display(),
+            file.columns.join(",")
         );
     }
-    let (mut t, mut x) = (Vec::new(), Vec::new());
-    for (i, l) in lines.enumerate() {
-        let v: Vec<f64> = l
-            .split(',')
-            .map(|s| s.trim().parse::<f64>())
-            .collect::<Result<_, _>>()
-            .map_err(|e| anyhow::anyhow!("{}: row {}: {e}", path.display(), i + 2))?;
-        if v.len() != 4 || !v.iter().all(|c| c.is_finite()) {
-            bail!("{}: row {} needs 4 finite numbers", path.display(), i + 2);
-        }
-        if let Some(&last) = t.last()
-            && v[0] <= last
-        {
-            bail!("{}: row {}: time must increase", path.display(), i + 2);
-        }
-        t.push(v[0]);
-        x.push([v[1], v[2], v[3]]);
-    }
-    if x.len() < 10 {
+    if file.t.len() < 10 {
         bail!(
             "{}: need at least 10 samples, got {}",
             path.display(),
-            x.len()
+            file.t.len()
         );
     }
-    Ok((t, x))
+    let x = (0..file.t.len())
+        .map(|k| {
+            let r = file.row(k);
+            [r[0], r[1], r[2]]
+        })
+        .collect();
+    let record = diffeo_ds::DataRecord {
+        source: diffeo_ds::DataSource::Files {
+            names: vec![path.display().to_string()],
+        },
+        sha256: lasa_data::sha256_of_files([bytes.as_slice()]),
+        dim: 3,
+        frame: diffeo_ds::Frame::Cartesian,
+    };
+    Ok((file.t, x, record))
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -122,45 +119,40 @@ struct TrialResult {
     path: Vec<[f64; 3]>,
 }
 
-struct Sim<'a> {
-    arm: &'a Arm,
-    ds: &'a DiffeoDs,
-    origin: [f64; 3],
-    scale: f64,
-    target: [f64; 3],
+struct Sim {
+    /// The per-tick controller (its limiters' memory is reset for every trial).
+    controller: Controller,
+    /// The hand orientation every start is placed at (the controller then holds it).
     rotation: nalgebra::Rotation3<f64>,
     duration: f64,
-    max_speed: f64,
-    /// Velocity-IK settings: null-space pull toward the ready pose and away from limits.
-    ik: VelocityIkConfig,
 }
 
-impl Sim<'_> {
-    /// One 1 kHz run from `start`; `push` = (time, displacement) injected over 0.1 s.
+impl Sim {
+    /// One 1 kHz run from `start`; `push` = (time, displacement): over 0.1 s the hand is moved
+    /// by the displacement from outside (as a hand pushing it would), on top of the commands.
     fn run(
-        &self,
+        &mut self,
         scenario: &str,
         start: [f64; 3],
         push: Option<(f64, [f64; 3])>,
     ) -> Result<TrialResult> {
-        let dt = 1e-3;
+        let dt = self.controller.config().dt;
+        let arm = self.controller.arm().clone();
         let pose = Pose::from_parts(
             Translation3::new(start[0], start[1], start[2]),
             self.rotation,
         );
         let seed = JointVector::from(READY_POSE);
-        let mut q = self
-            .arm
+        let mut q = arm
             .inverse_kinematics(&pose, Some(&seed), &IkConfig::default())
             .with_context(|| format!("start {start:?} is not reachable"))?
             .q;
-        let lim = *self.arm.limits();
+        self.controller.reset();
+        let lim = *arm.limits();
         // The arm starts at rest: q̇ = q̈ = 0 before the first tick.
         let mut dq_prev = JointVector::zeros();
         let mut ddq_prev = JointVector::zeros();
         let (mut max_acc, mut max_jerk) = (0.0_f64, 0.0_f64);
-        let mut ws = self.ds.workspace();
-        let mut f = [0.0; 3];
         let (mut max_ratio, mut min_margin, mut violated) = (0.0_f64, f64::INFINITY, false);
         let mut converged_at: Option<f64> = None;
         let mut path = Vec::new();
@@ -168,13 +160,11 @@ impl Sim<'_> {
         let mut err = f64::INFINITY;
         for k in 0..steps {
             let t = k as f64 * dt;
-            let kin = self.arm.kinematics(&q)?;
-            let x = kin.pose.translation.vector;
-            err = ((x[0] - self.target[0]).powi(2)
-                + (x[1] - self.target[1]).powi(2)
-                + (x[2] - self.target[2]).powi(2))
-            .sqrt();
+            let qa: [f64; 7] = std::array::from_fn(|i| q[i]);
+            let command = *self.controller.tick(&qa, None)?;
+            err = command.position_error;
             if k % 10 == 0 {
+                let x = arm.forward_kinematics(&q)?.translation.vector;
                 path.push([x[0], x[1], x[2]]);
             }
             let pushing = push.filter(|(tp, _)| t >= *tp && t < tp + 0.1);
@@ -183,50 +173,23 @@ impl Sim<'_> {
             } else if err >= 5e-3 {
                 converged_at = None;
             }
-            let v = if let Some((_, d)) = pushing {
-                Vector3::new(d[0], d[1], d[2]) / 0.1
-            } else {
-                let xm = [
-                    (x[0] - self.origin[0]) / self.scale,
-                    (x[1] - self.origin[1]) / self.scale,
-                    (x[2] - self.origin[2]) / self.scale,
-                ];
-                self.ds
-                    .velocity_into(&xm, JacobianMode::Tangent, &mut f, &mut ws)?;
-                let mut v = Vector3::new(f[0], f[1], f[2]) * self.scale;
-                let s = v.norm();
-                if s > self.max_speed {
-                    v *= self.max_speed / s;
-                }
-                v
-            };
-            let task = Task::hold_orientation(v, &kin.pose, &self.rotation, 5.0);
-            let limits = StepLimits {
-                previous_dq: Some(dq_prev),
-                previous_ddq: Some(ddq_prev),
-                acceleration_fraction: RATE_LIMIT_FRACTION,
-                jerk_fraction: RATE_LIMIT_FRACTION,
-                ..StepLimits::new(dt)
-            };
-            let step = self.arm.velocity_ik_with_jacobian(
-                &q,
-                &kin.jacobian,
-                &task,
-                &self.ik,
-                Some(&limits),
-            )?;
-            q += step.dq * dt;
-            let ddq = (step.dq - dq_prev) / dt;
+            let dq = JointVector::from(command.joint_velocity);
+            q += dq * dt;
+            if let Some((_, d)) = pushing {
+                let v = Vector3::new(d[0], d[1], d[2]) / 0.1;
+                let moved =
+                    arm.velocity_ik(&q, &Task::Position(v), &VelocityIkConfig::default(), None)?;
+                q += moved.dq * dt;
+            }
+            let ddq = (dq - dq_prev) / dt;
             for i in 0..7 {
                 max_acc = max_acc.max(ddq[i].abs() / lim.ddq_max[i]);
                 max_jerk = max_jerk.max((ddq[i] - ddq_prev[i]).abs() / dt / lim.dddq_max[i]);
-            }
-            dq_prev = step.dq;
-            ddq_prev = ddq;
-            for i in 0..7 {
-                max_ratio = max_ratio.max(step.dq[i].abs() / lim.dq_max[i]);
+                max_ratio = max_ratio.max(dq[i].abs() / lim.dq_max[i]);
                 min_margin = min_margin.min((q[i] - lim.q_min[i]).min(lim.q_max[i] - q[i]));
             }
+            dq_prev = dq;
+            ddq_prev = ddq;
             if !lim.contains(&q) {
                 violated = true;
                 break;
@@ -276,7 +239,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             bail!("{name} must be a finite number > 0, got {value}");
         }
     }
-    let (t, x) = read_demo(&args.demo)?;
+    let (t, x, record) = read_demo(&args.demo)?;
     if args.flags.attempts.is_some_and(|n| n > 1) {
         bail!("reach trains one attempt: its demonstration has no rollouts to compare attempts by");
     }
@@ -346,31 +309,31 @@ pub fn run(args: &ReachArgs) -> Result<()> {
     let report = diffeo_ds::train(&mut ds, &data, None, &config, |p| bar.observe(p));
     bar.finish();
     let report = report.context("training")?;
-    diffeo_ds::SavedModel {
-        ds: ds.clone(),
+    let model = diffeo_ds::SavedModel {
+        ds,
         normalization: Some(diffeo_ds::Normalization {
             scale,
             offset: target.to_vec(),
             unit: "m".into(),
         }),
-    }
-    .save(&args.out.join("model.json"))?;
+        data: Some(record),
+    };
+    model.save(&args.out.join("model.json"))?;
 
-    let arm = Arm::panda().with_tool(Tool::FrankaHand);
+    let arm = robot_arm(args.robot, true);
     let ready = arm.kinematics(&JointVector::from(READY_POSE))?;
-    let sim = Sim {
-        arm: &arm,
-        ds: &ds,
-        origin: target,
-        scale,
-        target,
+    let controller = Controller::new(
+        model,
+        arm,
+        ControllerConfig {
+            max_linear_speed: args.max_speed,
+            ..ControllerConfig::default()
+        },
+    )?;
+    let mut sim = Sim {
+        controller,
         rotation: ready.pose.rotation,
         duration: args.duration,
-        max_speed: args.max_speed,
-        ik: VelocityIkConfig {
-            null_space: Some(NullSpaceObjective::toward(JointVector::from(READY_POSE))),
-            ..VelocityIkConfig::default()
-        },
     };
     let mut rng = SplitMix64::new(settings.seed);
     let mut trials = Vec::new();

@@ -1,6 +1,6 @@
 //! Figures with `plotters`: the learned field (paper Fig. 5, [`FieldFigure`]; its streamlines
 //! are [`crate::streamlines`]'s), box plots (Fig. 6, [`BoxFigure`]; quartiles from
-//! [`crate::stats`]) and the ablation scatter charts ([`ScatterFigure`]), one file each. Text
+//! [`crate::stats`]), paths in more than two dimensions ([`ProjectionFigure`]) and the ablation scatter charts ([`ScatterFigure`]), one file each. Text
 //! uses the bundled DejaVu Sans (no system font library needed). Every figure is written as
 //! PNG and SVG, each atomically.
 
@@ -13,10 +13,12 @@ use plotters::prelude::*;
 
 mod boxes;
 mod field;
+mod projections;
 mod scatter;
 
 pub use boxes::{BoxChart, BoxFigure, BoxGroup, box_panel};
 pub use field::FieldFigure;
+pub use projections::ProjectionFigure;
 pub use scatter::{LabelledPoint, ScatterFigure, labelled_scatter};
 
 static FONT: Once = Once::new();

@@ -191,7 +191,7 @@ fn dmp_reproduces_each_demonstration_with_its_own_dmp() {
     for (n, (m, repro)) in run.per_demo.iter().zip(&run.repros).enumerate() {
         let demo = &bench.data.demos[n];
         assert_eq!(repro.len(), demo.len());
-        // A DMP fitted to one demonstration follows it closely (the baselines crate's README
+        // A DMP fitted to one demonstration follows it closely (docs/baselines.md
         // measures 1.0e-4 on average for Sshape).
         assert!(m.mse < 1e-3, "demo {n}: MSE {:e}", m.mse);
     }

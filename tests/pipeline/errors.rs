@@ -175,18 +175,29 @@ fn negative_numbers_reach_validation() {
     );
 }
 
+/// Another shape than the recorded one is scored only when asked for, and said to be other
+/// data; the model's own is what `eval --model` scores.
 #[test]
-fn eval_with_the_wrong_shape() {
+fn eval_on_another_shape_is_explicit_and_says_so() {
     let model = trained().join("model.json");
-    fails_with(
-        &[
-            "eval",
-            "--model",
-            model.to_str().unwrap(),
-            "--shape",
-            "GShape",
-        ],
-        &["not trained on shape GShape"],
+    let m = model.to_str().unwrap();
+    let out = run(&["eval", "--json", "--model", m, "--shape", "GShape"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{err}");
+    assert!(
+        err.contains("not the model's training data (it was trained on Sshape)"),
+        "{err}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["data"].as_str(), v["training_data"].as_bool()),
+        (Some("GShape"), Some(false))
+    );
+    let own = run(&["eval", "--json", "--model", m]);
+    let v: serde_json::Value = serde_json::from_slice(&own.stdout).unwrap();
+    assert_eq!(
+        (v["data"].as_str(), v["training_data"].as_bool()),
+        (Some("Sshape"), Some(true))
     );
 }
 

@@ -53,6 +53,30 @@ fn fk_at_zero_reports_the_violated_joint() {
     assert_eq!(v["violating_joints"], serde_json::json!([4]));
 }
 
+/// q6 = 4.0 rad is beyond the Panda's 3.7525 but within the FR3's 4.6216; both arms share the
+/// DH table, so the pose is the same and only the limit check differs.
+#[test]
+fn the_robot_flag_selects_the_fr3_limits_with_the_same_kinematics() {
+    let q = "0,-0.7,0,-2.3,0,4.0,0.8";
+    let fk = |robot: &str| -> Value {
+        let out = run(&["fk", "--q", q, "--robot", robot]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let (panda, fr3) = (fk("panda"), fk("fr3"));
+    assert_eq!(panda["within_limits"], false);
+    assert_eq!(panda["violating_joints"], serde_json::json!([6]));
+    assert_eq!(fr3["within_limits"], true);
+    assert_eq!(fr3["violating_joints"], serde_json::json!([]));
+    assert_eq!(panda["T"], fr3["T"]);
+    let bad = run(&["fk", "--q", q, "--robot", "ur5"]);
+    assert!(!bad.status.success());
+}
+
 #[test]
 fn ik_of_fk_reaches_the_pose() {
     let fk: Value =

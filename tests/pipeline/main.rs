@@ -5,7 +5,9 @@
 
 mod check;
 mod compare;
+mod demos;
 mod errors;
+mod goal;
 mod invertibility;
 mod kin;
 mod reach;

@@ -71,5 +71,8 @@ fn reach_rejects_a_bad_demonstration() {
         !out.status.success() && out.status.code() != Some(101),
         "{err}"
     );
-    assert!(err.contains("header must be `t,x,y,z`"), "{err}");
+    assert!(
+        err.contains("demo.csv, line 1: bad header: `time,x,y`: the first column must be `t`"),
+        "{err}"
+    );
 }

@@ -64,7 +64,7 @@ fn metrics_equal_those_recomputed_from_rollouts() {
     let demos = rows.iter().map(|r| r.0).max().unwrap() + 1;
     assert_eq!(demos, 7);
     let per_demo = metrics["normalized"]["per_demo"].as_array().unwrap();
-    let per_demo_mm = metrics["mm"]["per_demo"].as_array().unwrap();
+    let per_demo_mm = metrics["task"]["per_demo"].as_array().unwrap();
     assert_eq!(per_demo.len(), 7);
     let scale = metrics["scale"].as_f64().unwrap();
     let mut mean_mse = 0.0;
@@ -127,7 +127,12 @@ fn eval_reproduces_the_training_metrics() {
         serde_json::from_str(&std::fs::read_to_string(dir.join("metrics.json")).unwrap()).unwrap();
     assert_eq!(evaluated["shape"], "Sshape");
     assert_eq!(evaluated["normalized"], trained["normalized"]);
-    assert_eq!(evaluated["mm"], trained["mm"]);
+    assert_eq!(evaluated["task"], trained["task"]);
+    assert_eq!(
+        (evaluated["data"].as_str(), evaluated["unit"].as_str()),
+        (Some("Sshape"), Some("mm"))
+    );
+    assert_eq!(evaluated["training_data"], true);
 }
 
 #[test]

@@ -1,0 +1,7 @@
+//! Integration tests of `robot-control`: the controller against a kinematic simulation of the
+//! arm, its stop ramp, and its refusals.
+
+mod common;
+mod errors;
+mod model_file;
+mod simulation;
