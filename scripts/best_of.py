@@ -5,8 +5,10 @@ In the reproduction protocol the training demonstrations are the scored ones, so
 area that selects between attempts is the SEA that `lasa-bench` saves for each single run.
 Attempt i of seed s is the single run from seed s + i * 1000003, so the kept attempt's trial
 is the single trial with the smallest mean SEA (checked bit for bit against the tool on
-Sshape seed 0 with two attempts: `results/dev/attempts-2-area`).
+Sshape seed 0 with two attempts: `results/dev/attempts-2-area`, in git at 45285cd).
 
+    for d in sdsef-release path-1 path-1-seeds-b path-1-seeds-c; do
+        tar -xJf results/$d/trials.tar.xz -C results/$d; done      # the trials, from the archives
     python3 scripts/best_of.py results/sdsef-release results/path-1 results/path-1-seeds-b \
         results/path-1-seeds-c
 

@@ -525,9 +525,9 @@ fn an_interrupted_ode_training_is_not_a_finished_trial() {
 
 #[test]
 fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
-    // Saved on 2026-12-18 with the settings of then: one attempt, no path part.
+    // Saved on 2026-12-18 with the settings of then (one attempt, no path part), in results/compare3.
     let saved = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("results/compare3/trials/reproduction-ode-Sshape-seed0.json");
+        .join("tests/pipeline/fixtures/trial-2026-12-18-reproduction-ode-Sshape-seed0.json");
     let then = TrainSettings {
         threads: 1,
         attempts: 1,
