@@ -629,41 +629,24 @@ impl DemoSet {
         let d = self.dim;
         // hypot chained from 0: for d = 2 exactly `vx.hypot(vy)`, LASA's speed.
         let speed = |v: &[f64]| v.iter().fold(0.0_f64, |a, &c| a.hypot(c));
-        let mut removed = Vec::with_capacity(self.demos.len());
-        let demos = self
-            .demos
-            .iter()
-            .map(|demo| {
-                let head = rule.window.min(demo.len() / 2);
-                let speeds: Vec<f64> = demo.vel[..head * d].chunks_exact(d).map(speed).collect();
-                let (slowest, min_speed) =
-                    speeds
-                        .iter()
-                        .enumerate()
-                        .fold(
-                            (0, f64::INFINITY),
-                            |best, (k, &s)| {
-                                if s < best.1 { (k, s) } else { best }
-                            },
-                        );
-                let cut = match speeds.first() {
-                    Some(&first) if slowest > 0 && first >= rule.ratio * min_speed => slowest,
-                    _ => 0,
-                };
-                removed.push(cut);
-                let mut kept = demo.tail(cut);
-                let t0 = kept.t.first().copied().unwrap_or(0.0);
-                kept.t.iter_mut().for_each(|t| *t -= t0);
-                kept
-            })
-            .collect();
-        Ok((
-            DemoSet {
-                demos,
-                ..self.clone()
-            },
-            removed,
-        ))
+        Ok(self.cut_starts(|demo| {
+            let head = rule.window.min(demo.len() / 2);
+            let speeds: Vec<f64> = demo.vel[..head * d].chunks_exact(d).map(speed).collect();
+            let (slowest, min_speed) =
+                speeds
+                    .iter()
+                    .enumerate()
+                    .fold(
+                        (0, f64::INFINITY),
+                        |best, (k, &s)| {
+                            if s < best.1 { (k, s) } else { best }
+                        },
+                    );
+            match speeds.first() {
+                Some(&first) if slowest > 0 && first >= rule.ratio * min_speed => slowest,
+                _ => 0,
+            }
+        }))
     }
 
     /// Drops the rest a recording begins with: the samples before the last one that is still
@@ -688,32 +671,40 @@ impl DemoSet {
         };
         let extent = self.extent_about(&target);
         let radius = fraction * extent;
+        Ok(self.cut_starts(|demo| {
+            let first = demo.start();
+            let still = (0..demo.len())
+                .take_while(|&k| distance(demo.point(k), first) <= radius)
+                .count();
+            still
+                .saturating_sub(1)
+                .min(demo.len().saturating_sub(MIN_SAMPLES))
+        }))
+    }
+
+    /// Removes `cut(demo)` samples from the start of each demonstration and shifts its times to
+    /// start at 0; returns the data and the number removed from each.
+    fn cut_starts(&self, mut cut: impl FnMut(&Trajectory) -> usize) -> (DemoSet, Vec<usize>) {
         let mut removed = Vec::with_capacity(self.demos.len());
         let demos = self
             .demos
             .iter()
             .map(|demo| {
-                let first = demo.start();
-                let still = (0..demo.len())
-                    .take_while(|&k| distance(demo.point(k), first) <= radius)
-                    .count();
-                let cut = still
-                    .saturating_sub(1)
-                    .min(demo.len().saturating_sub(MIN_SAMPLES));
-                removed.push(cut);
-                let mut kept = demo.tail(cut);
+                let n = cut(demo);
+                removed.push(n);
+                let mut kept = demo.tail(n);
                 let t0 = kept.t.first().copied().unwrap_or(0.0);
                 kept.t.iter_mut().for_each(|t| *t -= t0);
                 kept
             })
             .collect();
-        Ok((
+        (
             DemoSet {
                 demos,
                 ..self.clone()
             },
             removed,
-        ))
+        )
     }
 
     /// Normalises to [−0.5, 0.5]ᵈ with one uniform scale, as [`ShapeData::normalize`] does
