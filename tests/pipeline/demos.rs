@@ -33,8 +33,24 @@ const QUICK: [&str; 18] = [
     "1",
 ];
 
+/// Writes a pose CSV (`t,x,y,z,qw,qx,qy,qz`) of rows (t, p, q) and returns its path.
+pub(crate) fn write_pose_csv(
+    path: &Path,
+    rows: impl IntoIterator<Item = (f64, [f64; 3], [f64; 4])>,
+) -> PathBuf {
+    let mut text = String::from("t,x,y,z,qw,qx,qy,qz\n");
+    for (t, p, q) in rows {
+        text.push_str(&format!(
+            "{t:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}\n",
+            p[0], p[1], p[2], q[0], q[1], q[2], q[3]
+        ));
+    }
+    std::fs::write(path, text).unwrap();
+    path.to_path_buf()
+}
+
 /// The minimum-jerk profile m(s) = 10 s³ − 15 s⁴ + 6 s⁵ on [0, 1].
-fn min_jerk(s: f64) -> f64 {
+pub(crate) fn min_jerk(s: f64) -> f64 {
     s * s * s * (10.0 + s * (-15.0 + 6.0 * s))
 }
 
@@ -541,28 +557,15 @@ fn pose_demonstrations_train_a_model_that_converges_in_pose() {
     let mut paths = Vec::new();
     for (k, r) in r0.iter().enumerate() {
         let positions = demo_path(k, 3, &p_star, 0.2, 80);
-        let mut text = String::from("t,x,y,z,qw,qx,qy,qz\n");
-        for (j, p) in positions.iter().enumerate() {
+        let rows = positions.iter().enumerate().map(|(j, p)| {
             let m = 1.0 - min_jerk(j as f64 / 79.0);
             let mut q = pose::multiply(q_star, pose::exp([r[0] * m, r[1] * m, r[2] * m]));
             if (j + k) % 3 == 0 {
                 q = pose::negate(q); // the same rotation: the double cover
             }
-            text.push_str(&format!(
-                "{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}\n",
-                j as f64 * 0.02,
-                p[0],
-                p[1],
-                p[2],
-                q[0],
-                q[1],
-                q[2],
-                q[3]
-            ));
-        }
-        let path = dir.join(format!("pose{k}.csv"));
-        std::fs::write(&path, text).unwrap();
-        paths.push(path);
+            (j as f64 * 0.02, [p[0], p[1], p[2]], q)
+        });
+        paths.push(write_pose_csv(&dir.join(format!("pose{k}.csv")), rows));
     }
     let out = dir.join("out");
     let refs: Vec<&Path> = paths.iter().map(PathBuf::as_path).collect();

@@ -137,29 +137,18 @@ fn a_pose_model_moves_its_goal_position() {
         .iter()
         .enumerate()
     {
-        let mut text = String::from("t,x,y,z,qw,qx,qy,qz\n");
-        for j in 0..60 {
-            let s = j as f64 / 59.0;
-            let m = 1.0 - s * s * s * (10.0 + s * (-15.0 + 6.0 * s));
+        let rows = (0..60).map(|j| {
+            let m = 1.0 - crate::demos::min_jerk(j as f64 / 59.0);
             let q = pose::exp([r[0] * m, r[1] * m, r[2] * m]);
-            let p: Vec<f64> = (0..3)
-                .map(|i| p_star[i] + m * 0.15 * (1.0 + 0.3 * k as f64) * [1.0, -0.7, 0.4][i])
-                .collect();
-            text.push_str(&format!(
-                "{:?},{:?},{:?},{:?},{:?},{:?},{:?},{:?}\n",
-                j as f64 * 0.02,
-                p[0],
-                p[1],
-                p[2],
-                q[0],
-                q[1],
-                q[2],
-                q[3]
-            ));
-        }
-        let path = dir.join(format!("pose{k}.csv"));
-        std::fs::write(&path, text).unwrap();
-        paths.push(path);
+            let p: [f64; 3] = std::array::from_fn(|i| {
+                p_star[i] + m * 0.15 * (1.0 + 0.3 * k as f64) * [1.0, -0.7, 0.4][i]
+            });
+            (j as f64 * 0.02, p, q)
+        });
+        paths.push(crate::demos::write_pose_csv(
+            &dir.join(format!("pose{k}.csv")),
+            rows,
+        ));
     }
     let out = dir.join("out");
     let mut train = crate::odemorph();
