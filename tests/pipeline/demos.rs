@@ -12,7 +12,7 @@ use serde_json::Value;
 use crate::{odemorph, run, scratch};
 
 /// Small, quick training: a narrow field, few steps, one attempt.
-const QUICK: [&str; 18] = [
+pub(crate) const QUICK: [&str; 18] = [
     "--attempts",
     "1",
     "--width",

@@ -152,27 +152,12 @@ fn a_pose_model_moves_its_goal_position() {
     }
     let out = dir.join("out");
     let mut train = crate::odemorph();
-    train.arg("train").arg("--demos").args(&paths).args([
-        "--attempts",
-        "1",
-        "--width",
-        "16",
-        "--layers",
-        "2",
-        "--steps",
-        "4",
-        "--points-per-demo",
-        "10",
-        "--trajectory-points",
-        "5",
-        "--eval-every",
-        "10",
-        "--threads",
-        "1",
-        "--iters",
-        "20",
-        "--out",
-    ]);
+    train
+        .arg("train")
+        .arg("--demos")
+        .args(&paths)
+        .args(crate::demos::QUICK)
+        .args(["--iters", "20", "--out"]);
     let o = train.arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let model = out.join("model.json");
