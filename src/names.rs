@@ -4,6 +4,9 @@
 //! trims blanks and ignores ASCII case; an unknown name is an [`UnknownName`] error that lists
 //! the valid ones.
 //!
+//! Settings files hold such values by name: a field of a [`ByName`] type (every [`Named`] is
+//! one) reads and writes its canonical name through [`by_name`].
+//!
 //! ```
 //! use odemorph::compare::MethodKind;
 //! use odemorph::names;
@@ -73,6 +76,75 @@ pub fn name_of<E: ValueEnum>(value: &E) -> String {
         .to_possible_value()
         .map(|p| p.get_name().to_owned())
         .unwrap_or_default()
+}
+
+/// A value that settings give by name: its canonical name, and the parser of its names and
+/// aliases. Every [`Named`] is one; other crates' types with names of their own (the
+/// activation, the Runge–Kutta method) implement it beside the settings.
+pub trait ByName: Sized {
+    /// An unknown name; its message names the kind and the valid names.
+    type Err: std::error::Error + Send + Sync + 'static;
+
+    /// The canonical name (what the settings file holds).
+    fn canonical_name(&self) -> String;
+
+    /// Parses a name or an alias.
+    ///
+    /// # Errors
+    /// An unknown name.
+    fn parse_name(text: &str) -> Result<Self, Self::Err>;
+}
+
+impl<E: Named> ByName for E {
+    type Err = UnknownName;
+
+    fn canonical_name(&self) -> String {
+        name_of(self)
+    }
+
+    fn parse_name(text: &str) -> Result<Self, UnknownName> {
+        parse(text)
+    }
+}
+
+/// Parses a [`ByName`] value: the value parser of a flag of a type without a [`NameParser`].
+///
+/// # Errors
+/// An unknown name.
+pub fn parse_by_name<T: ByName>(text: &str) -> Result<T, T::Err> {
+    T::parse_name(text)
+}
+
+/// Serde of a [`ByName`] field as its canonical name, `#[serde(with = "names::by_name")]`:
+/// written as [`ByName::canonical_name`], read by [`ByName::parse_name`] (so an alias reads as
+/// its value, and an unknown name is an error listing the valid ones).
+pub mod by_name {
+    use serde::de::Error as _;
+    use serde::{Deserialize, Deserializer, Serializer};
+
+    use super::ByName;
+
+    /// Writes the canonical name.
+    ///
+    /// # Errors
+    /// The serialiser's.
+    pub fn serialize<T: ByName, S: Serializer>(
+        value: &T,
+        serializer: S,
+    ) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(&value.canonical_name())
+    }
+
+    /// Reads a string and parses it as a name or alias.
+    ///
+    /// # Errors
+    /// Not a string; an unknown name.
+    pub fn deserialize<'de, T: ByName, D: Deserializer<'de>>(
+        deserializer: D,
+    ) -> Result<T, D::Error> {
+        let text = String::deserialize(deserializer)?;
+        T::parse_name(&text).map_err(D::Error::custom)
+    }
 }
 
 /// The clap value parser of a [`Named`] flag: [`parse`] for the value, `E`'s names for the
@@ -149,6 +221,32 @@ mod tests {
             err.to_string(),
             "unknown colour `green`; valid: red, gray, dark-blue"
         );
+    }
+
+    #[derive(Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+    struct Paint {
+        #[serde(with = "by_name")]
+        colour: Colour,
+    }
+
+    #[test]
+    fn a_field_by_name_writes_the_canonical_name_and_reads_aliases() {
+        let paint = Paint {
+            colour: Colour::DarkBlue,
+        };
+        let text = serde_json::to_string(&paint).unwrap();
+        assert_eq!(text, r#"{"colour":"dark-blue"}"#);
+        assert_eq!(serde_json::from_str::<Paint>(&text).unwrap(), paint);
+        let grey: Paint = serde_json::from_str(r#"{"colour":" Grey"}"#).unwrap();
+        assert_eq!(grey.colour, Colour::Gray);
+        let err = serde_json::from_str::<Paint>(r#"{"colour":"green"}"#).unwrap_err();
+        assert!(
+            err.to_string()
+                .contains("unknown colour `green`; valid: red, gray, dark-blue"),
+            "{err}"
+        );
+        let err = serde_json::from_str::<Paint>(r#"{"colour":3}"#).unwrap_err();
+        assert!(err.to_string().contains("expected a string"), "{err}");
     }
 
     #[test]

@@ -118,7 +118,7 @@ pub fn training_sets(train: &ShapeData, settings: &TrainSettings) -> Result<Trai
 /// # Errors
 /// Too many points for the demonstrations.
 pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<TrainingSets> {
-    if settings.sampling()? == Sampling::Stratified {
+    if settings.sampling == Sampling::Stratified {
         return Ok(TrainingSets {
             data: full,
             monitor: None,
@@ -128,8 +128,8 @@ pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<
     Ok(TrainingSets {
         data: sub,
         monitor: matches!(
-            settings.monitor()?,
-            MonitorKind::Rollout | MonitorKind::RolloutArea
+            settings.monitor,
+            MonitorKind::Rollout | MonitorKind::RolloutArea | MonitorKind::Solution
         )
         .then_some(full),
     })
@@ -172,11 +172,18 @@ pub fn train_demos(
 /// by `settings.select_by`. The report is the kept attempt's (`attempt` is its index), except
 /// `seconds`, which sums every attempt's training time.
 ///
+/// With `settings.select_after` = P between 0 and `iterations` (successive halving), every
+/// attempt trains its first P steps, they are compared at that point (each by its best
+/// parameters so far), and only the best goes on to `iterations`: the kept model is then the
+/// one a single run of that attempt's seed gives, bit for bit. With P = 0 every attempt trains
+/// all its steps before they are compared.
+///
 /// With more than one attempt and more than one thread, attempts run side by side, up to
-/// `settings.threads` at a time, each on one thread (restarts one at a time, also on one
-/// thread): the result is then the same, bit for bit, whatever `settings.threads` is, and equal
-/// to a run with `threads = 1`. The observer gets the attempt's index (0 = the first) with each
-/// step's progress; once it returns `Break`, every attempt stops after its current step.
+/// `settings.threads` at a time, each on one thread (the one that goes on, and restarts, also
+/// on one thread): the result is then the same, bit for bit, whatever `settings.threads` is,
+/// and equal to a run with `threads = 1`. The observer gets the attempt's index (0 = the first)
+/// with each step's progress; once it returns `Break`, every attempt stops after its current
+/// step.
 ///
 /// # Errors
 /// Invalid settings, a target of the wrong dimension, divergence.
@@ -196,7 +203,7 @@ pub fn train_ds(
     }
     let demos = sets.monitor.as_ref().unwrap_or(&sets.data);
     let spread = spread_about(demos, target);
-    let selection = settings.selection()?;
+    let selection = settings.select_by;
     if selection == Selection::RolloutArea && d != 2 {
         bail!("select_by = \"rollout-area\" needs 2-D demonstrations, got {d}-D");
     }
@@ -207,95 +214,173 @@ pub fn train_ds(
         settings.threads
     };
     let observer = SharedObserver::new(observer);
-    let run = |attempt: usize| -> Result<Attempt> {
+    let start = |attempt: usize| -> Result<AttemptRun<'_>> {
         // An attempt changes the initialisation and the minibatch draws, nothing else.
         let attempt_settings = TrainSettings {
             seed: attempt_seed(settings.seed, attempt),
             threads: threads_per_attempt,
             ..settings.clone()
         };
-        let mut ds = attempt_settings.build_ds(target)?;
-        let mut report = diffeo_ds::train(
-            &mut ds,
-            &sets.data,
-            sets.monitor.as_ref(),
-            &attempt_settings.train_config()?,
-            |p| observer.observe(attempt, p),
-        )
-        .context("training")?;
-        report.attempt = attempt;
-        let error = match diffeo_ds::rollout_error(&ds, demos) {
-            Ok(e) if e.is_finite() => e,
-            // Without sampling intervals there is no rollout to judge a collapse by.
-            Err(DsError::InvalidConfig(_)) if settings.attempts == 1 => {
-                return Ok(Attempt {
-                    ds,
-                    report,
-                    scores: None,
-                });
-            }
-            Err(DsError::InvalidConfig(e)) => {
-                bail!(
-                    "attempts = {} needs rollouts to compare: {e}",
-                    settings.attempts
-                )
-            }
-            // A rollout that left the finite numbers: the worst attempt, never the kept one.
-            Ok(_) | Err(_) => f64::INFINITY,
-        };
-        let score = match selection {
-            Selection::RolloutArea if error.is_finite() => {
-                diffeo_ds::rollout_area(&ds, demos).context("scoring the attempt")?
-            }
-            Selection::RolloutArea => f64::INFINITY,
-            Selection::Rollout => error,
-        };
-        // A non-finite score (NaN included) ranks last.
-        let score = if score.is_finite() {
-            score
-        } else {
-            f64::INFINITY
-        };
-        Ok(Attempt {
-            ds,
-            report,
-            scores: Some((error, score)),
-        })
+        let ds = attempt_settings.build_ds(target)?;
+        let config = attempt_settings.train_config();
+        let session = diffeo_ds::Session::new(ds, &sets.data, sets.monitor.as_ref(), &config)
+            .context("training")?;
+        Ok(AttemptRun { attempt, session })
     };
-    let mut best: Option<(DiffeoDs, TrainReport, f64)> = None;
-    let mut any_sound = false;
-    let mut seconds = 0.0;
-    let mut next = 0;
+    let score = |ds: &DiffeoDs| attempt_scores(ds, demos, selection, settings.attempts);
+    // Trains an attempt's steps up to `steps`.
+    let advance = |run: &mut AttemptRun<'_>, steps: usize| -> Result<()> {
+        let attempt = run.attempt;
+        run.session
+            .run_until(steps, |p| observer.observe(attempt, p))
+            .context("training")
+    };
+    let finish = |run: AttemptRun<'_>| -> Result<Attempt> {
+        let (ds, mut report) = run.session.finish().context("training")?;
+        report.attempt = run.attempt;
+        let scores = score(&ds)?;
+        Ok(Attempt { ds, report, scores })
+    };
+    let full = |attempt: usize| -> Result<Attempt> {
+        let mut run = start(attempt)?;
+        advance(&mut run, settings.iterations)?;
+        finish(run)
+    };
+
+    let mut kept = Kept {
+        best: None,
+        any_sound: false,
+        seconds: 0.0,
+        stop: false,
+        sound_below: settings.collapse_fraction * spread,
+    };
+    let prefix = settings.select_after;
+    let mut next = settings.attempts;
+    if settings.attempts > 1 && prefix > 0 && prefix < settings.iterations {
+        // Successive halving: every attempt trains the prefix, the best goes on alone.
+        let mut runs: Vec<(AttemptRun<'_>, f64)> = Vec::new();
+        for wave in (0..settings.attempts).step_by(side_by_side) {
+            if observer.stopped() {
+                break;
+            }
+            let end = (wave + side_by_side).min(settings.attempts);
+            let scored = run_side_by_side(wave..end, &|attempt| {
+                let mut run = start(attempt)?;
+                advance(&mut run, prefix)?;
+                let scores = run.session.with_best(score).context("training")??;
+                let (_, score) = scores.expect("several attempts have rollouts to compare");
+                Ok((run, score))
+            });
+            for outcome in scored {
+                runs.push(outcome?);
+            }
+        }
+        let winner = (0..runs.len())
+            .min_by(|&a, &b| runs[a].1.total_cmp(&runs[b].1))
+            .expect("at least two attempts");
+        let (mut going_on, _) = runs.swap_remove(winner);
+        for (run, _) in runs {
+            // The others end at the prefix: only their time counts.
+            kept.seconds += run.session.finish().context("training")?.1.seconds;
+        }
+        if !observer.stopped() {
+            advance(&mut going_on, settings.iterations)?;
+        }
+        kept.keep(finish(going_on)?);
+    } else {
+        next = 0;
+    }
     'waves: while next < settings.attempts + settings.restarts {
+        if kept.stop || (kept.any_sound && next >= settings.attempts) {
+            break;
+        }
         let end = if next < settings.attempts {
             (next + side_by_side).min(settings.attempts)
         } else {
             next + 1
         };
-        let mut stop = false;
-        for (attempt, outcome) in (next..end).zip(run_side_by_side(next..end, &run)) {
-            let Attempt { ds, report, scores } = outcome?;
-            seconds += report.seconds;
-            let Some((error, score)) = scores else {
-                best = Some((ds, report, f64::NAN));
+        for outcome in run_side_by_side(next..end, &full) {
+            if !kept.keep(outcome?) {
                 break 'waves;
-            };
-            stop |= report.termination == TerminationReason::Interrupted;
-            if best.as_ref().is_none_or(|(_, _, s)| score < *s) {
-                best = Some((ds, report, score));
             }
-            any_sound |= error <= settings.collapse_fraction * spread;
-            let attempts_left = attempt + 1 < settings.attempts;
-            stop |= any_sound && !attempts_left;
-        }
-        if stop {
-            break;
         }
         next = end;
     }
-    let (ds, mut report, _) = best.expect("at least one attempt ran");
-    report.seconds = seconds;
+    let (ds, mut report, _) = kept.best.expect("at least one attempt ran");
+    report.seconds = kept.seconds;
     Ok((ds, report))
+}
+
+/// The best attempt of a run so far, and what decides whether more are trained.
+struct Kept {
+    best: Option<(DiffeoDs, TrainReport, f64)>,
+    /// Whether an attempt fitted its demonstrations (no restart is needed).
+    any_sound: bool,
+    /// Training seconds of every attempt so far.
+    seconds: f64,
+    /// Whether training was interrupted.
+    stop: bool,
+    /// The rollout error below which an attempt is sound.
+    sound_below: f64,
+}
+
+impl Kept {
+    /// Folds a finished attempt in; false when the data have no rollouts to compare by (it is
+    /// then the only attempt, and kept).
+    fn keep(&mut self, outcome: Attempt) -> bool {
+        let Attempt { ds, report, scores } = outcome;
+        self.seconds += report.seconds;
+        self.stop |= report.termination == TerminationReason::Interrupted;
+        let Some((error, score)) = scores else {
+            self.best = Some((ds, report, f64::NAN));
+            return false;
+        };
+        if self.best.as_ref().is_none_or(|(_, _, s)| score < *s) {
+            self.best = Some((ds, report, score));
+        }
+        self.any_sound |= error <= self.sound_below;
+        true
+    }
+}
+
+/// An attempt in training.
+struct AttemptRun<'a> {
+    attempt: usize,
+    session: diffeo_ds::Session<'a, DiffeoDs>,
+}
+
+/// An attempt's rollout error and its score by `selection` (infinite for a rollout that left
+/// the finite numbers), or none when the data have no rollouts and the run has one attempt.
+///
+/// # Errors
+/// Several `attempts` on data without rollouts; a failed swept-area computation.
+fn attempt_scores(
+    ds: &DiffeoDs,
+    demos: &TrainingData,
+    selection: Selection,
+    attempts: usize,
+) -> Result<Option<(f64, f64)>> {
+    let scores = match selection {
+        Selection::RolloutArea => diffeo_ds::rollout_error_and_area(ds, demos),
+        Selection::Rollout => diffeo_ds::rollout_error(ds, demos).map(|e| (e, e)),
+    };
+    let (error, score) = match scores {
+        Ok((e, s)) if e.is_finite() => (e, s),
+        // Without sampling intervals there is no rollout to judge a collapse by.
+        Err(DsError::InvalidConfig(_)) if attempts == 1 => return Ok(None),
+        Err(DsError::InvalidConfig(e)) => {
+            bail!("attempts = {attempts} needs rollouts to compare: {e}")
+        }
+        // A rollout that left the finite numbers: the worst attempt, never the kept one.
+        Ok(_) | Err(_) => (f64::INFINITY, f64::INFINITY),
+    };
+    // A non-finite score (NaN included) ranks last.
+    let score = if score.is_finite() {
+        score
+    } else {
+        f64::INFINITY
+    };
+    Ok(Some((error, score)))
 }
 
 /// How many attempts of a run train at the same time: `threads` of them (at most `attempts`)
@@ -338,6 +423,11 @@ impl<O: FnMut(usize, &Progress) -> ControlFlow<()>> SharedObserver<O> {
         let flow = observer(attempt, p);
         *stopped = flow.is_break();
         flow
+    }
+
+    /// Whether the observer has asked to stop.
+    fn stopped(&self) -> bool {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner).1
     }
 }
 

@@ -7,15 +7,17 @@ use std::path::Path;
 
 use anyhow::{Context, Result, bail};
 use clap::ValueEnum;
-use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
-use diffeo_ds::ode_solvers::Method;
+use diffeo_ds::neural_field::{
+    Activation, Architecture, Init, Network, NetworkSpec, UnknownActivation,
+};
+use diffeo_ds::ode_solvers::{Method, UnknownMethod};
 use diffeo_ds::{
     DiffeoDs, Flow, Integration, LatentDynamics, LrSchedule, Minibatch, Monitor, TrainConfig,
     TrajectoryLoss,
 };
 use serde::{Deserialize, Serialize};
 
-use crate::names::{self, NameParser, Named};
+use crate::names::{self, ByName, NameParser, Named};
 
 /// Pairs per demonstration in the fixed subset the `loss` monitor evaluates.
 pub const MONITOR_POINTS_PER_DEMO: usize = 100;
@@ -70,6 +72,9 @@ pub enum MonitorKind {
     Rollout,
     /// The swept error area of the same rollouts (2-D).
     RolloutArea,
+    /// The rollouts' MSE for the system's closed-form solution from the same starts: no
+    /// time-stepping error, a fraction of the cost.
+    Solution,
     /// The velocity loss on a fixed subset of [`MONITOR_POINTS_PER_DEMO`] pairs per
     /// demonstration.
     Loss,
@@ -92,27 +97,52 @@ impl Named for Selection {
     const KIND: &'static str = "select_by";
 }
 
-/// One named setting of the file: its text parsed by [`names::parse`], the error naming the
-/// key.
-fn named<E: Named>(key: &str, text: &str) -> Result<E> {
-    names::parse(text).map_err(|e| anyhow::anyhow!("{key}: {e}"))
+/// The activation by its crate's names (`tanh`, …, `swish`; `silu` for `swish`; any case).
+impl ByName for Activation {
+    type Err = UnknownActivation;
+
+    fn canonical_name(&self) -> String {
+        self.name().to_owned()
+    }
+
+    fn parse_name(text: &str) -> Result<Self, UnknownActivation> {
+        text.parse()
+    }
+}
+
+/// The Runge–Kutta method by its torchdiffeq names and aliases (`rk4`, `rk4-38`, `dopri5`, …).
+impl ByName for Method {
+    type Err = UnknownMethod;
+
+    fn canonical_name(&self) -> String {
+        self.name().to_owned()
+    }
+
+    fn parse_name(text: &str) -> Result<Self, UnknownMethod> {
+        text.parse()
+    }
 }
 
 /// All hyperparameters of one training run. Unknown keys in a config file are an error that
-/// names the valid keys.
+/// names the valid keys. A named setting is held as its value and saved under its canonical
+/// name ([`names::by_name`]); an alias reads as the value it names, an unknown name is an
+/// error listing the valid ones.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct TrainSettings {
     /// Network shape of the velocity field v(t, x): `mlp`, `resnet` or `resnet-ln`.
-    pub architecture: String,
+    #[serde(with = "names::by_name")]
+    pub architecture: ArchitectureKind,
     /// Hidden layers (MLP) or residual blocks (ResNet).
     pub layers: usize,
     /// Units per hidden layer.
     pub width: usize,
     /// Hidden activation (`tanh`, `softplus`, `sigmoid`, `elu`, `sin`, `swish`).
-    pub activation: String,
+    #[serde(with = "names::by_name")]
+    pub activation: Activation,
     /// Runge–Kutta method of the flow (torchdiffeq names: `rk4`, `dopri5`, …); fixed steps.
-    pub method: String,
+    #[serde(with = "names::by_name")]
+    pub method: Method,
     /// Steps of the flow over t ∈ [0, 1].
     pub steps: usize,
     /// Adam steps.
@@ -125,18 +155,22 @@ pub struct TrainSettings {
     /// `points_per_demo` pairs from every demonstration's samples each step, at a stride with
     /// a random offset) or `fixed` (`points_per_demo` evenly spaced pairs chosen once, with
     /// `batch_size` minibatches of them).
-    pub sampling: String,
+    #[serde(with = "names::by_name")]
+    pub sampling: Sampling,
     /// Training points per demonstration and step (`stratified`) or in all (`fixed`).
     pub points_per_demo: usize,
     /// Minibatch size of the `fixed` sampling (0 = all its pairs every step).
     pub batch_size: usize,
     /// Learning-rate schedule: `constant` or `cosine` (decay to `final_lr_fraction`).
-    pub schedule: String,
+    #[serde(with = "names::by_name")]
+    pub schedule: Schedule,
     /// What keeps the best parameters: `rollout` (the MSE of the evaluation's Euler rollouts
     /// from the training demonstrations' starts, every `eval_every` steps), `rollout-area`
-    /// (the swept error area of the same rollouts) or `loss` (the velocity loss on a fixed
-    /// subset of 100 pairs per demonstration).
-    pub monitor: String,
+    /// (the swept error area of the same rollouts), `solution` (the same MSE for the system's
+    /// closed-form solution from the same starts, without the time stepper and far cheaper)
+    /// or `loss` (the velocity loss on a fixed subset of 100 pairs per demonstration).
+    #[serde(with = "names::by_name")]
+    pub monitor: MonitorKind,
     /// Wall-clock budget of the training in seconds (0 = none: `iterations` decides).
     pub budget_seconds: f64,
     /// Threads of the run: `train` gives rayon this many workers. With one attempt the
@@ -197,8 +231,19 @@ pub struct TrainSettings {
     /// How attempts are compared: `rollout` (the rollouts' MSE) or `rollout-area` (their swept
     /// error area; 2-D only; the default). Left out of the saved file at `rollout`, and a file
     /// without the key means `rollout`.
-    #[serde(default = "select_by_rollout", skip_serializing_if = "is_rollout")]
-    pub select_by: String,
+    #[serde(
+        with = "names::by_name",
+        default = "select_by_rollout",
+        skip_serializing_if = "is_rollout"
+    )]
+    pub select_by: Selection,
+    /// Successive halving over the attempts: every attempt trains this many Adam steps, and
+    /// only the one that then scores best by `select_by` (by its best parameters so far)
+    /// trains the rest of `iterations`; the kept model is the one a run of that attempt's seed
+    /// alone gives. 0 (or at least `iterations`) trains every attempt fully. Left out of the
+    /// saved file when 0, and a file without the key (saved before halving existed) means 0.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub select_after: usize,
     /// Hidden layers of a learned speed s(x) = exp(σ(x)) multiplying f, σ an MLP with the
     /// field's activation (0 = no learned speed; needs `trajectory_weight = 0`). Left out of
     /// the saved file when 0.
@@ -236,13 +281,13 @@ fn one_attempt() -> usize {
     1
 }
 
-fn is_rollout(name: &str) -> bool {
-    name == "rollout"
+fn is_rollout(selection: &Selection) -> bool {
+    *selection == Selection::Rollout
 }
 
 /// `select_by` of a file without the key.
-fn select_by_rollout() -> String {
-    "rollout".into()
+fn select_by_rollout() -> Selection {
+    Selection::Rollout
 }
 
 fn is_default_speed_width(n: &usize) -> bool {
@@ -253,20 +298,20 @@ impl Default for TrainSettings {
     /// The defaults (docs/benchmark.md says how they were chosen).
     fn default() -> Self {
         Self {
-            architecture: "mlp".into(),
+            architecture: ArchitectureKind::Mlp,
             layers: 3,
             width: 64,
-            activation: "tanh".into(),
-            method: "rk4".into(),
+            activation: Activation::Tanh,
+            method: Method::Rk4,
             steps: 10,
             iterations: 1200,
             learning_rate: 1e-3,
             final_lr_fraction: 0.05,
-            sampling: "stratified".into(),
+            sampling: Sampling::Stratified,
             points_per_demo: 20,
             batch_size: 0,
-            schedule: "constant".into(),
-            monitor: "rollout".into(),
+            schedule: Schedule::Constant,
+            monitor: MonitorKind::Rollout,
             budget_seconds: 0.0,
             threads: 2,
             grad_clip: 10.0,
@@ -283,7 +328,8 @@ impl Default for TrainSettings {
             restarts: 0,
             collapse_fraction: 0.1,
             attempts: 3,
-            select_by: "rollout-area".into(),
+            select_by: Selection::RolloutArea,
+            select_after: 0,
             speed_layers: 0,
             speed_width: DEFAULT_SPEED_WIDTH,
             seed: 0,
@@ -309,17 +355,17 @@ pub struct TrainFlags {
     /// Units per hidden layer.
     #[arg(long)]
     pub width: Option<usize>,
-    /// Hidden activation.
-    #[arg(long)]
-    pub activation: Option<String>,
+    /// Hidden activation: tanh, softplus, sigmoid, elu, sin, swish (or silu).
+    #[arg(long, value_parser = names::parse_by_name::<Activation>)]
+    pub activation: Option<Activation>,
     /// Architecture: mlp, resnet, resnet-ln.
     #[arg(long, value_parser = NameParser::<ArchitectureKind>::new())]
     pub architecture: Option<ArchitectureKind>,
     /// Runge–Kutta method of the flow, run with --steps fixed steps: rk4 (Kutta's 3/8 rule, as
     /// torchdiffeq's `rk4`; alias rk4-38), rk4-classic (the classic RK4), euler, midpoint, heun2,
     /// heun3, ….
-    #[arg(long)]
-    pub method: Option<String>,
+    #[arg(long, value_parser = names::parse_by_name::<Method>)]
+    pub method: Option<Method>,
     /// Flow steps over [0, 1].
     #[arg(long)]
     pub steps: Option<usize>,
@@ -384,6 +430,9 @@ pub struct TrainFlags {
     /// How attempts are compared: `rollout` (MSE) or `rollout-area` (swept error area).
     #[arg(long, value_parser = NameParser::<Selection>::new())]
     pub select_by: Option<Selection>,
+    /// Adam steps every attempt trains before only the best goes on (0 = all train fully).
+    #[arg(long)]
+    pub select_after: Option<usize>,
     /// Hidden layers of a learned speed s(x) = exp(σ(x)) (0 = none; needs
     /// --trajectory-weight 0).
     #[arg(long)]
@@ -431,27 +480,21 @@ impl TrainFlags {
                     s.$field = v.clone();
                 }
             };
-            // A named flag is stored as its canonical name, as the file holds it.
-            (named $flag:ident => $field:ident) => {
-                if let Some(v) = &self.$flag {
-                    s.$field = names::name_of(v);
-                }
-            };
         }
         set!(iters => iterations);
         set!(lr => learning_rate);
         set!(layers => layers);
         set!(width => width);
         set!(activation => activation);
-        set!(named architecture => architecture);
+        set!(architecture => architecture);
         set!(method => method);
         set!(steps => steps);
         set!(points_per_demo => points_per_demo);
         set!(batch_size => batch_size);
         set!(seed => seed);
-        set!(named sampling => sampling);
-        set!(named schedule => schedule);
-        set!(named monitor => monitor);
+        set!(sampling => sampling);
+        set!(schedule => schedule);
+        set!(monitor => monitor);
         set!(budget => budget_seconds);
         set!(threads => threads);
         set!(grad_clip => grad_clip);
@@ -465,7 +508,8 @@ impl TrainFlags {
         set!(average => average);
         set!(restarts => restarts);
         set!(attempts => attempts);
-        set!(named select_by => select_by);
+        set!(select_by => select_by);
+        set!(select_after => select_after);
         set!(speed_layers => speed_layers);
         set!(speed_width => speed_width);
         s.validate()?;
@@ -526,19 +570,17 @@ impl TrainSettings {
     /// The settings as TOML (what `config.toml` holds).
     ///
     /// # Panics
-    /// Never for these plain fields (serialisation of strings and numbers cannot fail).
+    /// Never for these plain fields (names, numbers and booleans serialise without fail).
     pub fn to_toml(&self) -> String {
         toml::to_string(self).expect("plain settings serialise")
     }
 
-    /// Checks every value.
+    /// Checks every value (a named setting is valid by its type: an unknown name is an error
+    /// when it is read).
     ///
     /// # Errors
-    /// The first invalid value, naming the valid range or names.
+    /// The first invalid value, naming the valid range.
     pub fn validate(&self) -> Result<()> {
-        self.architecture()?;
-        self.activation()?;
-        self.method()?;
         if self.layers == 0 || self.width == 0 {
             bail!("layers and width must be at least 1");
         }
@@ -616,10 +658,6 @@ impl TrainSettings {
                 self.speed_layers
             );
         }
-        self.sampling()?;
-        self.schedule()?;
-        self.monitor()?;
-        self.selection()?;
         if self.attempts == 0 {
             bail!("attempts must be at least 1");
         }
@@ -635,13 +673,10 @@ impl TrainSettings {
         Ok(())
     }
 
-    /// The network architecture.
-    ///
-    /// # Errors
-    /// An unknown architecture name.
-    pub fn architecture(&self) -> Result<Architecture> {
+    /// The network architecture: `architecture` with `layers` and `width`.
+    pub fn network_architecture(&self) -> Architecture {
         let (n, w) = (self.layers, self.width);
-        Ok(match named("architecture", &self.architecture)? {
+        match self.architecture {
             ArchitectureKind::Mlp => Architecture::Mlp {
                 hidden_layers: n,
                 width: w,
@@ -654,57 +689,7 @@ impl TrainSettings {
                 blocks: n,
                 width: w,
             },
-        })
-    }
-
-    /// The pair sampling.
-    ///
-    /// # Errors
-    /// An unknown name; the message lists the valid ones.
-    pub fn sampling(&self) -> Result<Sampling> {
-        named("sampling", &self.sampling)
-    }
-
-    /// The learning-rate schedule.
-    ///
-    /// # Errors
-    /// An unknown name; the message lists the valid ones.
-    pub fn schedule(&self) -> Result<Schedule> {
-        named("schedule", &self.schedule)
-    }
-
-    /// What keeps the best parameters.
-    ///
-    /// # Errors
-    /// An unknown name; the message lists the valid ones.
-    pub fn monitor(&self) -> Result<MonitorKind> {
-        named("monitor", &self.monitor)
-    }
-
-    /// How the attempts of a run are compared.
-    ///
-    /// # Errors
-    /// An unknown name; the message lists the valid ones.
-    pub fn selection(&self) -> Result<Selection> {
-        named("select_by", &self.select_by)
-    }
-
-    /// The hidden activation.
-    ///
-    /// # Errors
-    /// An unknown activation name.
-    pub fn activation(&self) -> Result<Activation> {
-        parse_activation(&self.activation)
-    }
-
-    /// The flow's Runge–Kutta method.
-    ///
-    /// # Errors
-    /// An unknown method name.
-    pub fn method(&self) -> Result<Method> {
-        self.method
-            .parse::<Method>()
-            .map_err(|e| anyhow::anyhow!("method: {e}"))
+        }
     }
 
     /// A freshly initialised flow of dimension `dim` with these settings.
@@ -714,8 +699,8 @@ impl TrainSettings {
     pub fn build_flow(&self, target: &[f64]) -> Result<Flow> {
         let dim = target.len();
         let spec = NetworkSpec {
-            architecture: self.architecture()?,
-            activation: self.activation()?,
+            architecture: self.network_architecture(),
+            activation: self.activation,
             input_dim: dim,
             seed: self.seed,
             init: if self.zero_init {
@@ -729,7 +714,7 @@ impl TrainSettings {
         };
         let net = Network::new(spec).context("building the network")?;
         let integration = Integration::Fixed {
-            method: self.method()?,
+            method: self.method,
             steps: self.steps,
         };
         if self.pinned {
@@ -757,28 +742,25 @@ impl TrainSettings {
             target.len(),
             self.speed_layers,
             self.speed_width,
-            self.activation()?,
+            self.activation,
             self.seed,
         )?;
         Ok(ds.with_speed(sigma)?)
     }
 
     /// The optimiser settings of `diffeo_ds::train`.
-    ///
-    /// # Errors
-    /// An unknown sampling, schedule or monitor name.
-    pub fn train_config(&self) -> Result<TrainConfig> {
-        Ok(TrainConfig {
+    pub fn train_config(&self) -> TrainConfig {
+        TrainConfig {
             iterations: self.iterations,
             budget_seconds: (self.budget_seconds > 0.0).then_some(self.budget_seconds),
             learning_rate: self.learning_rate,
-            schedule: match self.schedule()? {
+            schedule: match self.schedule {
                 Schedule::Constant => LrSchedule::Constant,
                 Schedule::Cosine => LrSchedule::Cosine {
                     final_fraction: self.final_lr_fraction,
                 },
             },
-            minibatch: match (self.sampling()?, self.batch_size) {
+            minibatch: match (self.sampling, self.batch_size) {
                 (Sampling::Stratified, _) => Minibatch::Stratified {
                     per_demo: self.points_per_demo,
                 },
@@ -789,9 +771,10 @@ impl TrainSettings {
             weight_decay: self.weight_decay,
             seed: self.seed,
             eval_every: self.eval_every,
-            monitor: match self.monitor()? {
+            monitor: match self.monitor {
                 MonitorKind::Rollout => Monitor::Rollout,
                 MonitorKind::RolloutArea => Monitor::RolloutArea,
+                MonitorKind::Solution => Monitor::Solution,
                 MonitorKind::Loss => Monitor::Loss {
                     points_per_demo: Some(MONITOR_POINTS_PER_DEMO),
                 },
@@ -805,16 +788,8 @@ impl TrainSettings {
             }),
             average: (self.average > 0.0).then_some(self.average),
             ..TrainConfig::default()
-        })
+        }
     }
-}
-
-/// Parses an activation name (case-insensitive).
-///
-/// # Errors
-/// An unknown name; the message lists the valid ones.
-pub fn parse_activation(name: &str) -> Result<Activation> {
-    Ok(name.parse::<Activation>()?)
 }
 
 #[cfg(test)]
@@ -854,16 +829,14 @@ mod tests {
         ])
         .unwrap();
         for s in [&file, &flag] {
-            assert!(matches!(
-                s.architecture().unwrap(),
-                Architecture::Mlp { .. }
-            ));
-            assert_eq!(s.sampling().unwrap(), Sampling::Fixed);
-            assert_eq!(s.schedule().unwrap(), Schedule::Cosine);
-            assert_eq!(s.monitor().unwrap(), MonitorKind::Loss);
+            assert!(matches!(s.network_architecture(), Architecture::Mlp { .. }));
+            assert_eq!(s.architecture, ArchitectureKind::Mlp);
+            assert_eq!(s.sampling, Sampling::Fixed);
+            assert_eq!(s.schedule, Schedule::Cosine);
+            assert_eq!(s.monitor, MonitorKind::Loss);
+            // Either is saved under the canonical name.
+            assert!(s.to_toml().contains("architecture = \"mlp\"\n"));
         }
-        // A flag is stored under its canonical name, as the file would hold it.
-        assert_eq!(flag.architecture, "mlp");
         let valid = "unknown sampling `random`; valid: stratified, fixed";
         let err = TrainSettings::from_toml("sampling = \"random\"").unwrap_err();
         assert!(format!("{err:#}").contains(valid), "{err:#}");
@@ -874,21 +847,34 @@ mod tests {
     #[test]
     fn the_train_config_follows_the_named_settings() {
         let s = TrainSettings {
-            sampling: "fixed".into(),
+            sampling: Sampling::Fixed,
             batch_size: 16,
-            schedule: "constant".into(),
-            monitor: "rollout".into(),
+            schedule: Schedule::Constant,
+            monitor: MonitorKind::Rollout,
             ..TrainSettings::default()
         };
-        let c = s.train_config().unwrap();
+        let c = s.train_config();
         assert!(matches!(c.minibatch, Minibatch::Shuffled { size: 16 }));
         assert!(matches!(c.schedule, LrSchedule::Constant));
         assert!(matches!(c.monitor, Monitor::Rollout));
-        let bad = TrainSettings {
-            schedule: "linear".into(),
-            ..TrainSettings::default()
-        };
-        assert!(bad.train_config().is_err());
+        let c = TrainSettings {
+            sampling: Sampling::Stratified,
+            schedule: Schedule::Cosine,
+            monitor: MonitorKind::Loss,
+            ..s
+        }
+        .train_config();
+        assert!(matches!(
+            c.minibatch,
+            Minibatch::Stratified { per_demo: 20 }
+        ));
+        assert!(matches!(c.schedule, LrSchedule::Cosine { .. }));
+        assert!(matches!(
+            c.monitor,
+            Monitor::Loss {
+                points_per_demo: Some(MONITOR_POINTS_PER_DEMO)
+            }
+        ));
     }
 
     /// Options added after results were saved stay out of the saved file at the values that
@@ -912,13 +898,10 @@ mod tests {
             .map(|l| format!("{l}\n"))
             .collect();
         let old = TrainSettings::from_toml(&earlier).unwrap();
-        assert_eq!(
-            (old.attempts, old.selection().unwrap()),
-            (1, Selection::Rollout)
-        );
+        assert_eq!((old.attempts, old.select_by), (1, Selection::Rollout));
         let single = TrainSettings {
             attempts: 1,
-            select_by: "rollout".into(),
+            select_by: Selection::Rollout,
             ..default
         };
         assert_eq!(toml::to_string(&single).unwrap(), earlier);
@@ -939,11 +922,8 @@ mod tests {
             "rollout-area",
         ])
         .unwrap();
-        assert_eq!(
-            (s.attempts, s.selection().unwrap()),
-            (2, Selection::RolloutArea)
-        );
-        let c = s.train_config().unwrap();
+        assert_eq!((s.attempts, s.select_by), (2, Selection::RolloutArea));
+        let c = s.train_config();
         let t = c.trajectory.unwrap();
         assert_eq!((t.window, t.path_weight), (5, 0.5));
         assert_eq!(c.average, Some(0.99));
@@ -970,6 +950,181 @@ mod tests {
             &["--select-by", "loss"],
         ] {
             assert!(flags(bad).is_err(), "{bad:?}");
+        }
+    }
+
+    /// Every `config.toml` under `results/` reads and saves again as the text it holds after
+    /// `lasa-bench`'s header comments. A file saved before the trajectory term's path part had
+    /// a key gains that one line (the default it reads as), and reads back as the same settings.
+    #[test]
+    fn the_configs_saved_in_results_read_and_save_as_they_are() {
+        let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
+        let mut files: Vec<_> = std::fs::read_dir(&results)
+            .unwrap()
+            .map(|e| e.unwrap().path().join("config.toml"))
+            .filter(|p| p.is_file())
+            .collect();
+        files.sort();
+        assert!(files.len() >= 8, "{files:?}");
+        // The lines of `text` without comments (and without a line starting with `skip`).
+        let lines = |text: &str, skip: Option<&str>| -> String {
+            text.lines()
+                .filter(|l| !l.starts_with('#') && skip.is_none_or(|k| !l.starts_with(k)))
+                .map(|l| format!("{l}\n"))
+                .collect()
+        };
+        for path in &files {
+            let text = std::fs::read_to_string(path).unwrap();
+            let s = TrainSettings::from_file(path).unwrap();
+            let saved = s.to_toml();
+            let path = path.display();
+            if text.contains("\ntrajectory_path_weight = ") {
+                assert_eq!(saved, lines(&text, None), "{path}");
+            } else {
+                assert_eq!(
+                    lines(&saved, Some("trajectory_path_weight = ")),
+                    lines(&text, None),
+                    "{path}"
+                );
+                assert_eq!(TrainSettings::from_toml(&saved).unwrap(), s, "{path}");
+            }
+        }
+    }
+
+    /// `key = "name"` for every name of `T`: it reads as the value and saves as the same line.
+    fn every_name_saves_as_read<T: ByName + PartialEq + std::fmt::Debug>(
+        key: &str,
+        values: &[T],
+        get: fn(&TrainSettings) -> &T,
+    ) {
+        for value in values {
+            let line = format!("{key} = \"{}\"", value.canonical_name());
+            let s = TrainSettings::from_toml(&line).unwrap();
+            assert_eq!(get(&s), value, "{line}");
+            let saved = s.to_toml();
+            let omitted = key == "select_by" && line.ends_with("\"rollout\"");
+            assert_eq!(
+                saved.lines().any(|l| l == line),
+                !omitted,
+                "{line} in\n{saved}"
+            );
+            assert_eq!(TrainSettings::from_toml(&saved).unwrap(), s);
+        }
+    }
+
+    #[test]
+    fn every_named_setting_saves_under_the_name_it_was_read_by() {
+        every_name_saves_as_read("architecture", ArchitectureKind::value_variants(), |s| {
+            &s.architecture
+        });
+        every_name_saves_as_read("activation", &Activation::ALL, |s| &s.activation);
+        every_name_saves_as_read("method", &Method::ALL, |s| &s.method);
+        every_name_saves_as_read("sampling", Sampling::value_variants(), |s| &s.sampling);
+        every_name_saves_as_read("schedule", Schedule::value_variants(), |s| &s.schedule);
+        every_name_saves_as_read("monitor", MonitorKind::value_variants(), |s| &s.monitor);
+        every_name_saves_as_read("select_by", Selection::value_variants(), |s| &s.select_by);
+    }
+
+    /// The aliases and spellings the flags take read from the file (and from the Python
+    /// package's overrides) as their values, which save under the canonical names.
+    #[test]
+    fn aliases_read_as_their_values_and_save_under_the_canonical_names() {
+        for (given, saved) in [
+            ("architecture = \"fc\"", "architecture = \"mlp\""),
+            (
+                "architecture = \"resnet_ln\"",
+                "architecture = \"resnet-ln\"",
+            ),
+            (
+                "architecture = \" ResNet-LN\"",
+                "architecture = \"resnet-ln\"",
+            ),
+            ("activation = \"silu\"", "activation = \"swish\""),
+            ("activation = \"Tanh\"", "activation = \"tanh\""),
+            ("method = \"rk4-38\"", "method = \"rk4\""),
+            ("method = \"RK4_classic\"", "method = \"rk4-classic\""),
+            ("method = \"adaptive_heun\"", "method = \"adaptive-heun\""),
+            ("monitor = \"Rollout-Area\"", "monitor = \"rollout-area\""),
+            (
+                "select_by = \"ROLLOUT-AREA\"",
+                "select_by = \"rollout-area\"",
+            ),
+        ] {
+            let text = TrainSettings::from_toml(given).unwrap().to_toml();
+            assert!(text.lines().any(|l| l == saved), "{given}: {text}");
+        }
+        let mut overrides = serde_json::Map::new();
+        for (key, name) in [
+            ("monitor", "rollout"),
+            ("select_by", "rollout"),
+            ("method", "rk4-38"),
+            ("activation", "silu"),
+            ("architecture", "fc"),
+            ("sampling", "fixed"),
+            ("schedule", "cosine"),
+        ] {
+            overrides.insert(key.into(), name.into());
+        }
+        let s = TrainSettings::with_overrides(overrides).unwrap();
+        assert_eq!(
+            (s.monitor, s.select_by, s.method, s.activation),
+            (
+                MonitorKind::Rollout,
+                Selection::Rollout,
+                Method::Rk4,
+                Activation::Swish
+            )
+        );
+        assert_eq!(
+            (s.architecture, s.sampling, s.schedule),
+            (ArchitectureKind::Mlp, Sampling::Fixed, Schedule::Cosine)
+        );
+        let flag = flags(&["--activation", "silu", "--method", "rk4-38"]).unwrap();
+        assert_eq!(
+            (flag.activation, flag.method),
+            (Activation::Swish, Method::Rk4)
+        );
+    }
+
+    /// An unknown name in the file, in the overrides or in a flag is an error that names the
+    /// key (the kind of the name) and the valid names; in the file, with its line.
+    #[test]
+    fn an_unknown_name_says_which_key_and_what_is_valid() {
+        for (key, valid) in [
+            ("architecture", "valid: mlp, resnet, resnet-ln"),
+            (
+                "activation",
+                "valid: tanh, softplus, sigmoid, elu, sin, swish (or silu)",
+            ),
+            (
+                "method",
+                "valid methods: euler, midpoint, heun2, heun3, rk4 (or rk4-38)",
+            ),
+            ("sampling", "valid: stratified, fixed"),
+            ("schedule", "valid: constant, cosine"),
+            ("monitor", "valid: rollout, rollout-area, solution, loss"),
+            ("select_by", "valid: rollout, rollout-area"),
+        ] {
+            let unknown = format!("unknown {key} `bogus`; {valid}");
+            let err = TrainSettings::from_toml(&format!("iterations = 3\n{key} = \"bogus\""))
+                .unwrap_err();
+            let err = format!("{err:#}");
+            assert!(
+                err.starts_with("line 2: ") && err.contains(&unknown),
+                "{err}"
+            );
+            let mut overrides = serde_json::Map::new();
+            overrides.insert(key.into(), "bogus".into());
+            let err = TrainSettings::with_overrides(overrides).unwrap_err();
+            assert!(err.to_string().contains(&unknown), "{err}");
+            let err = TrainSettings::from_toml(&format!("{key} = 3")).unwrap_err();
+            assert!(
+                format!("{err:#}").contains("invalid type: integer `3`, expected a string"),
+                "{err:#}"
+            );
+            let flag = format!("--{}", key.replace('_', "-"));
+            let err = flags(&[&flag, "bogus"]).err().unwrap();
+            assert!(err.to_string().contains(&unknown), "{err}");
         }
     }
 }

@@ -9,7 +9,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use diffeo_ds::neural_field::{Activation, Architecture, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{
-    DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, loss_and_gradient_sharded,
+    DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, TrainingData,
+    loss_and_gradient_sharded, rollout_error, solution_error, trajectory_loss_and_gradient,
 };
 
 const RK4_10: Integration = Integration::Fixed {
@@ -129,5 +130,61 @@ fn resnet(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, query, training_step, resnet);
+/// Seven LASA-sized demonstrations (1 000 samples, dt 0.004) of the pinned model's scale.
+fn demos() -> TrainingData {
+    let (n, dt) = (1000, 0.004);
+    let demo = |a: f64| -> Vec<f64> {
+        (0..n)
+            .flat_map(|k| {
+                let s = k as f64 / (n - 1) as f64;
+                [
+                    0.4 * (1.0 - s) * a.cos(),
+                    0.4 * (1.0 - s) * (a + 3.0 * s).sin(),
+                ]
+            })
+            .collect()
+    };
+    let ps: Vec<Vec<f64>> = (0..7).map(|i| demo(0.1 * i as f64)).collect();
+    let vs = vec![0.0; 2 * n];
+    let rows: Vec<(&[f64], &[f64], f64)> = ps.iter().map(|p| (&p[..], &vs[..], dt)).collect();
+    TrainingData::from_demos(2, &rows).unwrap()
+}
+
+/// One Adam step's loss and gradient, velocity term and trajectory term, on one thread: at the
+/// defaults (10 pairs and 10 times per demonstration) and at the former 20.
+fn default_step(c: &mut Criterion) {
+    let ds = pinned_model();
+    let data = demos();
+    let mut group = c.benchmark_group("training step, 7 demonstrations, 1 thread");
+    group.sample_size(10);
+    for per_demo in [10, 20] {
+        let rows = data.stratified_rows(per_demo, |_| 0);
+        let (xs, vs) = data.gather(&rows);
+        group.bench_function(
+            format!("velocity term, {per_demo} pairs per demonstration"),
+            |b| b.iter(|| loss_and_gradient_sharded(&ds, black_box(&xs), &vs, 1).unwrap()),
+        );
+        group.bench_function(
+            format!("trajectory term, {per_demo} times per demonstration"),
+            |b| {
+                b.iter(|| {
+                    trajectory_loss_and_gradient(&ds, &data, black_box(&rows), 0, 1.0, 1 << 29)
+                        .unwrap()
+                })
+            },
+        );
+    }
+    group.finish();
+    let mut group = c.benchmark_group("rollout monitor, 7 demonstrations x 1000 samples");
+    group.sample_size(10);
+    group.bench_function("rollout (Euler)", |b| {
+        b.iter(|| rollout_error(black_box(&ds), &data).unwrap())
+    });
+    group.bench_function("solution (closed form)", |b| {
+        b.iter(|| solution_error(black_box(&ds), &data).unwrap())
+    });
+    group.finish();
+}
+
+criterion_group!(benches, query, training_step, default_step, resnet);
 criterion_main!(benches);

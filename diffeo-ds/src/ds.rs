@@ -507,6 +507,26 @@ impl DiffeoDs {
         self.push_forward_batch(xs, xs.len() / d, mode, out, ws)
     }
 
+    /// φ_1 of the points of `ys` (n × d row-major) into `out`, one batched solve per chunk
+    /// of [`DiffeoDs::batch_chunk`] points.
+    pub(crate) fn flow_batch_into(
+        &self,
+        ys: &[f64],
+        out: &mut [f64],
+        ws: &mut FlowWorkspace,
+    ) -> Result<(), DsError> {
+        let d = self.dim();
+        let chunk = self.batch_chunk() * d;
+        for (y, o) in ys.chunks(chunk).zip(out.chunks_mut(chunk)) {
+            ws.state.clear();
+            ws.state.extend_from_slice(y);
+            self.flow
+                .transport_batch(ws, y.len() / d, Direction::Forward)?;
+            o.copy_from_slice(&ws.state);
+        }
+        Ok(())
+    }
+
     /// f = J_1 f0 for `b` checked points in the `Tangent`, `Variational` or
     /// `BackwardJacobian` mode, one batched solve per pass on `ws.state`.
     fn push_forward_batch(

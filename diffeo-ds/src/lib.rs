@@ -31,11 +31,13 @@ pub use rollout::{Rollout, RolloutConfig, TimeStepper};
 pub use speed::speed_network;
 pub use stability::{PathCheck, PathOutcome, check_paths, error_chain};
 pub use train::{
-    DemoSpan, LrSchedule, Minibatch, Monitor, Progress, TerminationReason, TrainConfig,
+    DemoSpan, LrSchedule, Minibatch, Monitor, Progress, Session, TerminationReason, TrainConfig,
     TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_area,
-    rollout_error, train,
+    rollout_error, rollout_error_and_area, train,
 };
-pub use trajectory::{TrajectoryLoss, trajectory_loss, trajectory_loss_and_gradient};
+pub use trajectory::{
+    TrajectoryLoss, solution_error, trajectory_loss, trajectory_loss_and_gradient,
+};
 
 /// Re-exported for the array APIs.
 pub use ndarray;

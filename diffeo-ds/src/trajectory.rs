@@ -129,6 +129,70 @@ fn diagonal_gain(ds: &DiffeoDs, data: &TrainingData, window: usize) -> Result<Ve
     Ok((0..d).map(|i| k[i * d + i]).collect())
 }
 
+/// The mean over `data`'s demonstrations of the index-aligned squared error of the system's
+/// closed-form solution x(τ) = φ_1(y* + exp(−K τ)(φ_1⁻¹(x₀) − y*)) from the demonstration's
+/// start x₀, at its sample times, against it: the rollout error of
+/// [`crate::rollout_error`] without the time stepper's error, for one backward solve per
+/// demonstration and one batched forward solve of its samples instead of a full query per
+/// Euler step (the `Solution` monitor).
+///
+/// # Errors
+/// A demonstration without a sampling interval, a non-diagonal K, a learned speed (the closed
+/// form has the path only), a failed solve.
+pub fn solution_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
+    let d = ds.dim();
+    if data.dim() != d {
+        return Err(DsError::DimensionMismatch {
+            what: "training data",
+            expected: d,
+            got: data.dim(),
+        });
+    }
+    if ds.speed_network().is_some() {
+        return Err(DsError::InvalidConfig(
+            "the solution monitor needs a system without a learned speed (use `rollout`)".into(),
+        ));
+    }
+    let gain = diagonal_gain(ds, data, usize::MAX)?;
+    let y0 = ds.flow().inverse_flow(&data.starts(data.demos()))?;
+    let y_star = ds.latent_target();
+    let mut latent = Vec::with_capacity(data.len() * d);
+    for (n, span) in data.demos().iter().enumerate() {
+        let dt = span.dt.ok_or_else(|| {
+            DsError::InvalidConfig(
+                "the solution monitor needs demonstrations with a sampling interval".into(),
+            )
+        })?;
+        for k in 0..span.len {
+            let tau = k as f64 * dt;
+            latent.extend(
+                (0..d).map(|i| y_star[i] + (-gain[i] * tau).exp() * (y0[n * d + i] - y_star[i])),
+            );
+        }
+    }
+    let mut predicted = vec![0.0; latent.len()];
+    ds.flow_batch_into(&latent, &mut predicted, &mut ds.workspace())?;
+    let mut total = 0.0;
+    let mut rows = predicted.chunks_exact(d);
+    for span in data.demos() {
+        let sq: f64 = data
+            .demo_positions(span)
+            .chunks_exact(d)
+            .zip(rows.by_ref())
+            .map(|(x, p)| x.iter().zip(p).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
+            .sum();
+        total += sq / span.len as f64;
+    }
+    let value = total / data.demos().len() as f64;
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(DsError::NonFinite {
+            what: "solution monitor",
+        })
+    }
+}
+
 /// L_traj on the f64 path (with `ds`'s refreshed y*) at the given rows of `data`, each
 /// matched within `window` samples.
 ///

@@ -357,164 +357,301 @@ impl KeepBest {
 pub fn train<O: Objective>(
     objective: &mut O,
     config: &TrainerConfig,
-    mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainerReport, TrainError<O::Error>> {
-    config.validate().map_err(TrainError::InvalidConfig)?;
-    let start = Instant::now();
-    let n = config.iterations;
-    let mut params = objective.params();
-    let initial = match config.selection {
-        Selection::Every(_) => Some(objective.criterion()?),
-        Selection::StepLoss => None,
-    };
-    let mut best = KeepBest {
-        params: params.clone(),
-        score: initial.unwrap_or(Score::of(f64::INFINITY)),
-        iteration: 0,
-        evals_since: 0,
-        history: initial.iter().map(|s| (0, s.criterion)).collect(),
-    };
-    let decoupled = match config.weight_decay {
-        WeightDecay::Decoupled(l) => l,
-        WeightDecay::L2(_) => 0.0,
-    };
-    let mut adam = Adam::new(AdamConfig {
-        lr: config.learning_rate,
-        weight_decay: decoupled,
-        ..AdamConfig::default()
-    });
-    // `params` are always the last finite ones: a non-finite step never replaces them.
-    let (mut backoff, mut retries, mut rollbacks) = (1.0, 0, 0);
-    let mut iterations_run = 0;
-    let mut termination = TerminationReason::Iterations;
-    let mut average = config.average.map(|beta| (beta, params.clone()));
+    let mut run = Run::new(objective, config)?;
+    run.run_until(config.iterations, observer)?;
+    Ok(run.finish()?.1)
+}
 
-    for it in 0..n {
-        let lr = config.learning_rate * config.schedule.factor(it, n) * backoff;
-        let step = objective.loss_and_gradient(it)?;
-        let loss_not_finite = step.is_none();
-        let mut next = None;
-        if let Some((value, mut grad)) = step {
-            if config.selection == Selection::StepLoss {
-                best.record(it, Some(Score::of(value)), &params);
-            }
-            if let WeightDecay::L2(l) = config.weight_decay {
-                grad.iter_mut().zip(&params).for_each(|(g, p)| *g += l * p);
-            }
-            if let Some(c) = config.grad_clip {
-                clip_grad_norm(&mut grad, c);
-            }
-            let mut stepped = params.clone();
-            adam.config.lr = lr;
-            adam.step(&mut stepped, &grad);
-            if stepped.iter().all(|p| p.is_finite()) {
-                next = Some((value, stepped));
-            }
-        }
-        let value = match next {
-            Some((value, stepped)) => {
-                objective.update(&stepped)?;
-                params = stepped;
-                retries = 0;
-                if let Some((beta, avg)) = &mut average {
-                    for (a, p) in avg.iter_mut().zip(&params) {
-                        *a = *beta * *a + (1.0 - *beta) * p;
-                    }
-                }
-                value
-            }
-            None => match config.non_finite {
-                NonFinite::Stop if it == 0 && loss_not_finite => {
-                    return Err(TrainError::NonFiniteStart);
-                }
-                NonFinite::Stop => {
-                    termination = TerminationReason::NonFinite;
-                    break;
-                }
-                NonFinite::Rollback { max_retries } => {
-                    retries += 1;
-                    rollbacks += 1;
-                    backoff *= 0.5;
-                    objective.restore(&params)?;
-                    adam.reset();
-                    if retries > max_retries {
-                        objective.restore(&best.params)?;
-                        return Err(TrainError::Diverged {
-                            iteration: it,
-                            retries,
-                            learning_rate: lr,
-                        });
-                    }
-                    f64::NAN
-                }
-            },
+impl<O: Objective> Objective for &mut O {
+    type Error = O::Error;
+
+    fn params(&self) -> Vec<f64> {
+        (**self).params()
+    }
+
+    fn update(&mut self, params: &[f64]) -> Result<(), Self::Error> {
+        (**self).update(params)
+    }
+
+    fn restore(&mut self, params: &[f64]) -> Result<(), Self::Error> {
+        (**self).restore(params)
+    }
+
+    fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, Self::Error> {
+        (**self).loss_and_gradient(step)
+    }
+
+    fn criterion(&mut self) -> Result<Score, Self::Error> {
+        (**self).criterion()
+    }
+
+    fn recoverable(error: &Self::Error) -> bool {
+        O::recoverable(error)
+    }
+}
+
+/// [`train`] in pieces: a run that can pause after any step ([`Run::run_until`]) and go on
+/// later, with the same bits as one uninterrupted [`train`] of the same settings. Successive
+/// halving uses it: several runs train a prefix, and only the best goes on.
+pub struct Run<O: Objective> {
+    objective: O,
+    config: TrainerConfig,
+    /// The last finite parameters (a non-finite step never replaces them).
+    params: Vec<f64>,
+    best: KeepBest,
+    initial: Option<Score>,
+    adam: Adam,
+    backoff: f64,
+    retries: usize,
+    rollbacks: usize,
+    iterations_run: usize,
+    /// Why the run ended, once it has (no further step runs).
+    ended: Option<TerminationReason>,
+    average: Option<(f64, Vec<f64>)>,
+    /// Seconds of the pieces before the current one.
+    seconds: f64,
+}
+
+impl<O: Objective> Run<O> {
+    /// Validates `config` and scores the start ([`Selection::Every`]).
+    ///
+    /// # Errors
+    /// As [`train`].
+    pub fn new(objective: O, config: &TrainerConfig) -> Result<Self, TrainError<O::Error>> {
+        config.validate().map_err(TrainError::InvalidConfig)?;
+        let start = Instant::now();
+        let mut objective = objective;
+        let params = objective.params();
+        let initial = match config.selection {
+            Selection::Every(_) => Some(objective.criterion()?),
+            Selection::StepLoss => None,
         };
-        iterations_run = it + 1;
-        let over_budget = config
-            .budget_seconds
-            .is_some_and(|b| start.elapsed().as_secs_f64() >= b);
-        if let Selection::Every(every) = config.selection
-            && ((it + 1) % every == 0 || it + 1 == n || over_budget)
+        let best = KeepBest {
+            params: params.clone(),
+            score: initial.unwrap_or(Score::of(f64::INFINITY)),
+            iteration: 0,
+            evals_since: 0,
+            history: initial.iter().map(|s| (0, s.criterion)).collect(),
+        };
+        let decoupled = match config.weight_decay {
+            WeightDecay::Decoupled(l) => l,
+            WeightDecay::L2(_) => 0.0,
+        };
+        let adam = Adam::new(AdamConfig {
+            lr: config.learning_rate,
+            weight_decay: decoupled,
+            ..AdamConfig::default()
+        });
+        let average = config.average.map(|beta| (beta, params.clone()));
+        Ok(Self {
+            objective,
+            config: *config,
+            params,
+            best,
+            initial,
+            adam,
+            backoff: 1.0,
+            retries: 0,
+            rollbacks: 0,
+            iterations_run: 0,
+            ended: None,
+            average,
+            seconds: start.elapsed().as_secs_f64(),
+        })
+    }
+
+    /// Steps run so far.
+    pub fn iterations_run(&self) -> usize {
+        self.iterations_run
+    }
+
+    /// Whether the run has ended (all steps, the budget, patience, the observer, or a
+    /// non-finite step with [`NonFinite::Stop`]).
+    pub fn has_ended(&self) -> bool {
+        self.ended.is_some()
+    }
+
+    /// The best score so far.
+    pub fn best(&self) -> Score {
+        self.best.score
+    }
+
+    /// Calls `f` on the objective holding the best parameters so far, then puts the current
+    /// ones back: what the run would give if it finished now, without ending it.
+    ///
+    /// # Errors
+    /// The objective's, from putting the parameters in or back.
+    pub fn with_best<R>(&mut self, f: impl FnOnce(&mut O) -> R) -> Result<R, O::Error> {
+        self.objective.restore(&self.best.params)?;
+        let out = f(&mut self.objective);
+        self.objective.restore(&self.params)?;
+        Ok(out)
+    }
+
+    /// Runs steps until `steps` have run in all (at most the configured `iterations`) or the
+    /// run ends. `observer` is called after every step; `ControlFlow::Break(())` ends the run
+    /// after that step.
+    ///
+    /// # Errors
+    /// As [`train`].
+    pub fn run_until(
+        &mut self,
+        steps: usize,
+        mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<(), TrainError<O::Error>> {
+        let start = Instant::now();
+        let (config, n) = (self.config, self.config.iterations);
+        let elapsed = |s: &Self| Duration::from_secs_f64(s.seconds) + start.elapsed();
+        let mut it = self.iterations_run;
+        while it < steps.min(n) && self.ended.is_none() {
+            let lr = config.learning_rate * config.schedule.factor(it, n) * self.backoff;
+            let step = self.objective.loss_and_gradient(it)?;
+            let loss_not_finite = step.is_none();
+            let mut next = None;
+            if let Some((value, mut grad)) = step {
+                if config.selection == Selection::StepLoss {
+                    self.best.record(it, Some(Score::of(value)), &self.params);
+                }
+                if let WeightDecay::L2(l) = config.weight_decay {
+                    grad.iter_mut()
+                        .zip(&self.params)
+                        .for_each(|(g, p)| *g += l * p);
+                }
+                if let Some(c) = config.grad_clip {
+                    clip_grad_norm(&mut grad, c);
+                }
+                let mut stepped = self.params.clone();
+                self.adam.config.lr = lr;
+                self.adam.step(&mut stepped, &grad);
+                if stepped.iter().all(|p| p.is_finite()) {
+                    next = Some((value, stepped));
+                }
+            }
+            let value = match next {
+                Some((value, stepped)) => {
+                    self.objective.update(&stepped)?;
+                    self.params = stepped;
+                    self.retries = 0;
+                    if let Some((beta, avg)) = &mut self.average {
+                        for (a, p) in avg.iter_mut().zip(&self.params) {
+                            *a = *beta * *a + (1.0 - *beta) * p;
+                        }
+                    }
+                    value
+                }
+                None => match config.non_finite {
+                    NonFinite::Stop if it == 0 && loss_not_finite => {
+                        return Err(TrainError::NonFiniteStart);
+                    }
+                    NonFinite::Stop => {
+                        self.ended = Some(TerminationReason::NonFinite);
+                        break;
+                    }
+                    NonFinite::Rollback { max_retries } => {
+                        self.retries += 1;
+                        self.rollbacks += 1;
+                        self.backoff *= 0.5;
+                        self.objective.restore(&self.params)?;
+                        self.adam.reset();
+                        if self.retries > max_retries {
+                            self.objective.restore(&self.best.params)?;
+                            return Err(TrainError::Diverged {
+                                iteration: it,
+                                retries: self.retries,
+                                learning_rate: lr,
+                            });
+                        }
+                        f64::NAN
+                    }
+                },
+            };
+            self.iterations_run = it + 1;
+            let over_budget = config
+                .budget_seconds
+                .is_some_and(|b| elapsed(self).as_secs_f64() >= b);
+            if let Selection::Every(every) = config.selection
+                && ((it + 1).is_multiple_of(every) || it + 1 == n || over_budget)
+            {
+                // With averaging, θ̄ is scored (and kept), then the steps go on from θ.
+                let scored = match &self.average {
+                    Some((_, avg)) => {
+                        self.objective.restore(avg)?;
+                        avg
+                    }
+                    None => &self.params,
+                };
+                let score = match self.objective.criterion() {
+                    Ok(s) => Some(s),
+                    Err(e) if O::recoverable(&e) => None,
+                    Err(e) => return Err(e.into()),
+                };
+                self.best.record(it + 1, score, scored);
+                if self.average.is_some() {
+                    self.objective.restore(&self.params)?;
+                }
+            }
+            let progress = Progress {
+                iteration: it + 1,
+                iterations: n,
+                loss: value,
+                best_loss: self.best.score.criterion,
+                learning_rate: lr,
+                elapsed: elapsed(self),
+            };
+            if observer(&progress).is_break() {
+                self.ended = Some(TerminationReason::Interrupted);
+            } else if over_budget {
+                self.ended = Some(TerminationReason::Budget);
+            } else if config.patience.is_some_and(|p| self.best.evals_since >= p) {
+                self.ended = Some(TerminationReason::Patience);
+            } else if it + 1 == n {
+                self.ended = Some(TerminationReason::Iterations);
+            }
+            it += 1;
+        }
+        if n == 0 {
+            self.ended.get_or_insert(TerminationReason::Iterations);
+        }
+        self.seconds += start.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// Ends the run: with [`Selection::StepLoss`] a run that completed its steps scores its
+    /// last parameters, then the objective takes the best parameters. A run that has not
+    /// ended counts as interrupted.
+    ///
+    /// # Errors
+    /// As [`train`].
+    pub fn finish(mut self) -> Result<(O, TrainerReport), TrainError<O::Error>> {
+        let start = Instant::now();
+        let n = self.config.iterations;
+        let mut termination = self.ended.unwrap_or(TerminationReason::Interrupted);
+        if termination == TerminationReason::Iterations
+            && self.config.selection == Selection::StepLoss
         {
-            // With averaging, θ̄ is scored (and kept), then the steps go on from θ.
-            let scored = match &average {
-                Some((_, avg)) => {
-                    objective.restore(avg)?;
-                    avg
-                }
-                None => &params,
-            };
-            let score = match objective.criterion() {
-                Ok(s) => Some(s),
-                Err(e) if O::recoverable(&e) => None,
-                Err(e) => return Err(e.into()),
-            };
-            best.record(it + 1, score, scored);
-            if average.is_some() {
-                objective.restore(&params)?;
+            // The parameters of the last step have not been scored yet.
+            match self.objective.loss_and_gradient(n)? {
+                Some((value, _)) => self.best.record(n, Some(Score::of(value)), &self.params),
+                None if n > 0 => termination = TerminationReason::NonFinite,
+                None => return Err(TrainError::NonFiniteStart),
             }
         }
-        let progress = Progress {
-            iteration: it + 1,
-            iterations: n,
-            loss: value,
-            best_loss: best.score.criterion,
-            learning_rate: lr,
-            elapsed: start.elapsed(),
+        if self.iterations_run == n && termination != TerminationReason::NonFinite {
+            termination = TerminationReason::Iterations;
+        }
+        self.objective.restore(&self.best.params)?;
+        let report = TrainerReport {
+            initial: self.initial,
+            best: self.best.score,
+            best_iteration: self.best.iteration,
+            iterations_run: self.iterations_run,
+            rollbacks: self.rollbacks,
+            termination,
+            history: self.best.history,
+            seconds: self.seconds + start.elapsed().as_secs_f64(),
         };
-        if observer(&progress).is_break() {
-            termination = TerminationReason::Interrupted;
-            break;
-        }
-        if over_budget {
-            termination = TerminationReason::Budget;
-            break;
-        }
-        if config.patience.is_some_and(|p| best.evals_since >= p) {
-            termination = TerminationReason::Patience;
-            break;
-        }
+        Ok((self.objective, report))
     }
-    if termination == TerminationReason::Iterations && config.selection == Selection::StepLoss {
-        // The parameters of the last step have not been scored yet.
-        match objective.loss_and_gradient(n)? {
-            Some((value, _)) => best.record(n, Some(Score::of(value)), &params),
-            None if n > 0 => termination = TerminationReason::NonFinite,
-            None => return Err(TrainError::NonFiniteStart),
-        }
-    }
-    if iterations_run == n && termination != TerminationReason::NonFinite {
-        termination = TerminationReason::Iterations;
-    }
-    objective.restore(&best.params)?;
-    Ok(TrainerReport {
-        initial,
-        best: best.score,
-        best_iteration: best.iteration,
-        iterations_run,
-        rollbacks,
-        termination,
-        history: best.history,
-        seconds: start.elapsed().as_secs_f64(),
-    })
 }

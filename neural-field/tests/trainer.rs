@@ -300,3 +300,82 @@ fn averaging_scores_and_keeps_the_moving_average_while_the_steps_go_on_from_the_
     assert_eq!((report.best_iteration, report.best.criterion), (2, 1.0));
     assert_eq!(obj.theta, avg[2]);
 }
+
+#[test]
+fn a_run_in_pieces_takes_the_steps_of_one_uninterrupted_run() {
+    // A rollback, a scripted criterion (keep-best picks step 4, not the last) and averaging.
+    let script = || {
+        let mut obj = Scripted::new(vec![3.0, -2.0]);
+        obj.nan_steps = vec![5];
+        obj.criteria = vec![9.0, 5.0, 1.0, 4.0, 3.0, 2.0];
+        obj
+    };
+    let config = TrainerConfig {
+        iterations: 10,
+        learning_rate: 0.1,
+        selection: Selection::Every(2),
+        non_finite: NonFinite::Rollback { max_retries: 2 },
+        average: Some(0.5),
+        ..TrainerConfig::default()
+    };
+    let mut whole = script();
+    let (want, seen_whole) = run(&mut whole, &config);
+    let want = want.unwrap();
+    let mut seen = Vec::new();
+    let mut run = trainer::Run::new(script(), &config).unwrap();
+    for until in [3, 3, 4, 7, 100] {
+        run.run_until(until, |p| {
+            seen.push(p.clone());
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(run.iterations_run(), until.min(10));
+    }
+    assert!(run.has_ended());
+    let (pieces, got) = run.finish().unwrap();
+    assert_eq!(pieces.stepped, whole.stepped);
+    assert_eq!(pieces.at_steps, whole.at_steps);
+    assert_eq!(pieces.scored, whole.scored);
+    assert_eq!(pieces.theta, whole.theta);
+    let steps = |s: &[Progress]| -> Vec<(usize, u64, u64)> {
+        s.iter()
+            .map(|p| (p.iteration, p.loss.to_bits(), p.learning_rate.to_bits()))
+            .collect()
+    };
+    assert_eq!(steps(&seen), steps(&seen_whole));
+    assert_eq!(
+        (got.best, got.best_iteration, got.history, got.rollbacks),
+        (want.best, want.best_iteration, want.history, want.rollbacks)
+    );
+    assert_eq!(
+        (got.termination, want.best_iteration),
+        (TerminationReason::Iterations, 4)
+    );
+}
+
+#[test]
+fn the_best_so_far_is_scored_without_disturbing_the_run() {
+    let script = || {
+        let mut obj = Scripted::new(vec![3.0]);
+        obj.criteria = vec![9.0, 1.0, 4.0, 3.0];
+        obj
+    };
+    let config = TrainerConfig {
+        iterations: 6,
+        learning_rate: 0.1,
+        selection: Selection::Every(2),
+        ..TrainerConfig::default()
+    };
+    let mut whole = script();
+    run(&mut whole, &config).0.unwrap();
+    let mut run = trainer::Run::new(script(), &config).unwrap();
+    run.run_until(4, |_| ControlFlow::Continue(())).unwrap();
+    // The best so far is step 2's parameters (criterion 1), not the current step 4's.
+    let at_best = run.with_best(|o| o.theta.clone()).unwrap();
+    assert_eq!(at_best, whole.stepped[1]);
+    assert_eq!(run.best().criterion, 1.0);
+    run.run_until(6, |_| ControlFlow::Continue(())).unwrap();
+    let (obj, _) = run.finish().unwrap();
+    assert_eq!(obj.stepped, whole.stepped);
+    assert_eq!(obj.theta, whole.theta);
+}

@@ -20,7 +20,7 @@ use nalgebra::{Translation3, Vector3};
 use odemorph::plot::{self, Figure};
 use odemorph::progress::{self, Bar};
 use odemorph::rng::SplitMix64;
-use odemorph::settings::{TrainFlags, TrainSettings};
+use odemorph::settings::{Selection, TrainFlags, TrainSettings};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use robot_control::{Controller, ControllerConfig};
@@ -246,7 +246,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
     // One demonstration without rollouts to compare: one attempt, whatever the defaults say.
     let settings = TrainSettings {
         attempts: 1,
-        select_by: "rollout".into(),
+        select_by: Selection::Rollout,
         ..args.flags.resolve()?
     };
     prepare_out_dir(&args.out)?;
@@ -304,7 +304,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             points_per_demo: None,
         },
         trajectory: None,
-        ..settings.train_config()?
+        ..settings.train_config()
     };
     let report = diffeo_ds::train(&mut ds, &data, None, &config, |p| bar.observe(p));
     bar.finish();

@@ -91,13 +91,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     };
     let demos = load_demonstrations(args.shape, &args.demos, &options)?;
     let dim = demos.set.dim;
-    if dim != 2 && settings.selection()? == Selection::RolloutArea {
+    if dim != 2 && settings.select_by == Selection::RolloutArea {
         eprintln!(
             "note: select_by = \"rollout-area\" needs planar data; the attempts on these {dim}-D \
              demonstrations are compared by their rollouts' MSE (select_by = \"rollout\")"
         );
         settings = TrainSettings {
-            select_by: "rollout".into(),
+            select_by: Selection::Rollout,
             ..settings
         };
     }

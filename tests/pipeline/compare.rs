@@ -11,7 +11,7 @@ use odemorph::compare::{
     BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, SdsEfRelease, load_trial,
     run_method, trial_key,
 };
-use odemorph::settings::TrainSettings;
+use odemorph::settings::{MonitorKind, Selection, TrainSettings};
 
 use crate::{run, scratch};
 
@@ -531,8 +531,12 @@ fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
     let then = TrainSettings {
         threads: 1,
         attempts: 1,
-        select_by: "rollout".into(),
+        select_by: Selection::Rollout,
+        select_after: 0,
         trajectory_path_weight: 0.0,
+        points_per_demo: 20,
+        trajectory_points_per_demo: 20,
+        monitor: MonitorKind::Rollout,
         ..TrainSettings::default()
     };
     let key_with = |ode: TrainSettings| {

@@ -253,7 +253,7 @@ fn quick_line_training() -> (
         threads: 1,
         seed: 5,
         attempts: 1,
-        select_by: "rollout".into(),
+        select_by: odemorph::settings::Selection::Rollout,
         ..TrainSettings::default()
     };
     let sets = set.training_sets(&quick).unwrap();
@@ -323,16 +323,16 @@ fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error(
 
 #[test]
 fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
-    use odemorph::settings::TrainSettings;
+    use odemorph::settings::{Selection, TrainSettings};
     let (quick, scores) = quick_line_training();
     let singles = single_attempts(&quick, &scores);
     for (select_by, best_at) in [
-        ("rollout", argmin(singles.iter().map(|a| a.0))),
-        ("rollout-area", argmin(singles.iter().map(|a| a.1))),
+        (Selection::Rollout, argmin(singles.iter().map(|a| a.0))),
+        (Selection::RolloutArea, argmin(singles.iter().map(|a| a.1))),
     ] {
         let kept = scores(&TrainSettings {
             attempts: 3,
-            select_by: select_by.into(),
+            select_by,
             // Sound runs: the collapse rule alone would stop after the first.
             collapse_fraction: 1e12,
             ..quick.clone()
@@ -341,9 +341,56 @@ fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
         assert_eq!(
             (kept.0.to_bits(), kept.1.to_bits(), kept.2),
             (want.0.to_bits(), want.1.to_bits(), best_at),
-            "{select_by}: {singles:?}"
+            "{select_by:?}: {singles:?}"
         );
     }
+}
+
+#[test]
+fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits() {
+    use odemorph::settings::TrainSettings;
+    let (quick, scores) = quick_line_training();
+    let mut winners = Vec::new();
+    // Several base seeds, so that some run goes on with an attempt other than the first.
+    for seed in 5..10 {
+        let full = TrainSettings {
+            iterations: 8,
+            collapse_fraction: 1e12,
+            seed,
+            ..quick.clone()
+        };
+        // The prefix of 4 steps scores as a run of 4 steps does (a constant rate, an
+        // evaluation at step 4), so the attempt that goes on is the best of those by swept
+        // area.
+        let prefixes = single_attempts(
+            &TrainSettings {
+                iterations: 4,
+                ..full.clone()
+            },
+            &scores,
+        );
+        let winner = argmin(prefixes.iter().map(|a| a.1));
+        winners.push(winner);
+        let alone = scores(&TrainSettings {
+            seed: seed + 1_000_003 * winner as u64,
+            ..full.clone()
+        });
+        for threads in [1, 2] {
+            let halved = scores(&TrainSettings {
+                attempts: 3,
+                select_after: 4,
+                select_by: odemorph::settings::Selection::RolloutArea,
+                threads,
+                ..full.clone()
+            });
+            assert_eq!(
+                (halved.0.to_bits(), halved.1.to_bits(), halved.2),
+                (alone.0.to_bits(), alone.1.to_bits(), winner),
+                "seed {seed}, threads {threads}: prefixes {prefixes:?}"
+            );
+        }
+    }
+    assert!(winners.iter().any(|&w| w != 0), "{winners:?}");
 }
 
 #[test]
@@ -358,7 +405,7 @@ fn attempts_side_by_side_keep_the_bits_of_one_thread() {
                 restarts,
                 collapse_fraction,
                 threads,
-                select_by: "rollout-area".into(),
+                select_by: odemorph::settings::Selection::RolloutArea,
                 ..quick.clone()
             })
         };

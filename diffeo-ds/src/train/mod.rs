@@ -27,6 +27,7 @@ use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
+use std::borrow::BorrowMut;
 use std::ops::ControlFlow;
 
 mod objective;
@@ -73,6 +74,10 @@ pub enum Monitor {
     /// demonstrations; 2-D only): the evaluation's SEA, which scores the path more than the
     /// timing.
     RolloutArea,
+    /// The same error as `Rollout` for the system's closed-form solution from each start at
+    /// the demonstration's times ([`crate::solution_error`]): no time-stepping error, and a
+    /// fraction of the cost. Needs a diagonal latent gain and no learned speed.
+    Solution,
 }
 
 /// Settings of [`train`].
@@ -220,14 +225,10 @@ impl TrainConfig {
 /// # Errors
 /// A demonstration without a sampling interval; a failed rollout.
 pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
-    rollout_score(ds, data, |demo, rollout| {
-        let sq: f64 = demo
-            .iter()
-            .zip(rollout)
-            .map(|(a, b)| (a - b) * (a - b))
-            .sum();
-        Ok(sq / (demo.len() / data.dim()) as f64)
-    })
+    let [error] = rollout_scores(ds, data, |demo, rollout| {
+        Ok([squared_error(data, demo, rollout)])
+    })?;
+    Ok(error)
 }
 
 /// The mean over `data`'s demonstrations of the swept error area
@@ -237,29 +238,50 @@ pub fn rollout_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError>
 /// # Errors
 /// As [`rollout_error`]; demonstrations that are not 2-D.
 pub fn rollout_area(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError> {
+    Ok(rollout_error_and_area(ds, data)?.1)
+}
+
+/// [`rollout_error`] and [`rollout_area`] from one set of rollouts.
+///
+/// # Errors
+/// As [`rollout_area`].
+pub fn rollout_error_and_area(ds: &DiffeoDs, data: &TrainingData) -> Result<(f64, f64), DsError> {
     let d = data.dim();
     if d != 2 {
         return Err(DsError::InvalidConfig(format!(
             "the swept error area needs 2-D demonstrations, got {d}-D"
         )));
     }
-    rollout_score(ds, data, |demo, rollout| {
+    let [error, area] = rollout_scores(ds, data, |demo, rollout| {
         let view = |x| eval_metrics::TrajectoryRef::new(x, d);
         let area = || eval_metrics::swept_error_area(view(demo)?, view(rollout)?);
-        area().map_err(|e| DsError::InvalidConfig(format!("swept error area: {e}")))
-    })
+        let area = area().map_err(|e| DsError::InvalidConfig(format!("swept error area: {e}")))?;
+        Ok([squared_error(data, demo, rollout), area])
+    })?;
+    Ok((error, area))
 }
 
-/// The mean over `data`'s demonstrations of `score(demonstration, rollout)` (both row-major,
+/// The index-aligned mean squared error of a rollout against its demonstration (both
+/// row-major, same length).
+fn squared_error(data: &TrainingData, demo: &[f64], rollout: &[f64]) -> f64 {
+    let sq: f64 = demo
+        .iter()
+        .zip(rollout)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum();
+    sq / (demo.len() / data.dim()) as f64
+}
+
+/// The means over `data`'s demonstrations of `score(demonstration, rollout)` (both row-major,
 /// same length), the rollouts explicit Euler from each demonstration's start with its dt and
 /// length.
-fn rollout_score(
+fn rollout_scores<const N: usize>(
     ds: &DiffeoDs,
     data: &TrainingData,
-    score: impl Fn(&[f64], &[f64]) -> Result<f64, DsError>,
-) -> Result<f64, DsError> {
+    score: impl Fn(&[f64], &[f64]) -> Result<[f64; N], DsError>,
+) -> Result<[f64; N], DsError> {
     check_dim(ds, data)?;
-    let mut total = 0.0;
+    let mut total = [0.0; N];
     // Demonstrations with the same dt and length roll out in lockstep (one batched f per step).
     let mut groups: Vec<((u64, usize), Vec<&DemoSpan>)> = Vec::new();
     for span in data.demos() {
@@ -279,10 +301,12 @@ fn rollout_score(
         let config = RolloutConfig::euler(f64::from_bits(dt_bits), len - 1);
         let rollouts = ds.rollouts(&starts, &config)?;
         for (span, r) in spans.iter().zip(&rollouts) {
-            total += score(data.demo_positions(span), &r.states)?;
+            let s = score(data.demo_positions(span), &r.states)?;
+            total.iter_mut().zip(s).for_each(|(t, v)| *t += v);
         }
     }
-    Ok(total / data.demos().len() as f64)
+    let n = data.demos().len() as f64;
+    Ok(total.map(|t| t / n))
 }
 
 /// What [`train`] did.
@@ -321,7 +345,7 @@ pub struct TrainReport {
 /// every `eval_every` steps, decoupled weight decay, and rollback with learning-rate halving
 /// on a non-finite step. `observer` is called after every iteration; returning
 /// `ControlFlow::Break(())` stops training after that step (the best parameters are still
-/// restored).
+/// restored). [`Session`] is the same run in pieces.
 ///
 /// # Errors
 /// Invalid config, dimension mismatch, adaptive integration, or [`DsError::Diverged`] when
@@ -333,75 +357,150 @@ pub fn train(
     config: &TrainConfig,
     observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<TrainReport, DsError> {
-    config.validate()?;
-    check_dim(ds, data)?;
-    if let Some(v) = validation {
-        check_dim(ds, v)?;
+    let mut session = Session::new(ds, data, validation, config)?;
+    session.run_until(config.iterations, observer)?;
+    Ok(session.finish()?.1)
+}
+
+/// [`train`] in pieces: a run that pauses after any step and goes on later with the same bits
+/// as an uninterrupted [`train`]. It holds the system (`D` is a `DiffeoDs` or a `&mut` one) and
+/// gives it back, trained, from [`Session::finish`].
+///
+/// Successive halving over attempts uses it: each attempt trains a prefix, the best one by
+/// [`Session::with_best`] goes on.
+pub struct Session<'a, D: BorrowMut<DiffeoDs>> {
+    run: trainer::Run<DsObjective<'a, D>>,
+}
+
+impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
+    /// Checks the settings and the data and scores the start.
+    ///
+    /// # Errors
+    /// As [`train`].
+    pub fn new(
+        mut ds: D,
+        data: &'a TrainingData,
+        validation: Option<&'a TrainingData>,
+        config: &TrainConfig,
+    ) -> Result<Self, DsError> {
+        config.validate()?;
+        let system = ds.borrow_mut();
+        check_dim(system, data)?;
+        if let Some(v) = validation {
+            check_dim(system, v)?;
+        }
+        if config.monitor == Monitor::RolloutArea && system.dim() != 2 {
+            return Err(DsError::InvalidConfig(format!(
+                "the rollout-area monitor needs 2-D demonstrations, got {}-D",
+                system.dim()
+            )));
+        }
+        // The fixed subsets the loss monitor evaluates (evenly spaced, offset 0).
+        let subset = |set: &TrainingData| match config.monitor {
+            Monitor::Loss {
+                points_per_demo: Some(k),
+            } => set.subset(&set.stratified_rows(k, |_| 0)),
+            _ => set.clone(),
+        };
+        let problem = DsObjective {
+            train_subset: subset(data),
+            val_subset: validation.map(subset),
+            ds,
+            data,
+            validation,
+            config: config.clone(),
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            order: (0..data.len()).collect(),
+            cursor: data.len(), // forces a shuffle on the first minibatch
+        };
+        let run = trainer::Run::new(problem, &config.trainer_config()).map_err(ds_error)?;
+        Ok(Self { run })
     }
-    if config.monitor == Monitor::RolloutArea && ds.dim() != 2 {
-        return Err(DsError::InvalidConfig(format!(
-            "the rollout-area monitor needs 2-D demonstrations, got {}-D",
-            ds.dim()
-        )));
+
+    /// Runs Adam steps until `steps` have run in all (at most `iterations`) or the run ends;
+    /// `observer` as in [`train`].
+    ///
+    /// # Errors
+    /// As [`train`].
+    pub fn run_until(
+        &mut self,
+        steps: usize,
+        observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<(), DsError> {
+        self.run.run_until(steps, observer).map_err(ds_error)
     }
-    // The fixed subsets the loss monitor evaluates (evenly spaced, offset 0).
-    let subset = |set: &TrainingData| match config.monitor {
-        Monitor::Loss {
-            points_per_demo: Some(k),
-        } => set.subset(&set.stratified_rows(k, |_| 0)),
-        _ => set.clone(),
-    };
-    let mut problem = DsObjective {
-        train_subset: subset(data),
-        val_subset: validation.map(subset),
-        ds,
-        data,
-        validation,
-        config,
-        rng: ChaCha8Rng::seed_from_u64(config.seed),
-        order: (0..data.len()).collect(),
-        cursor: data.len(), // forces a shuffle on the first minibatch
-    };
-    let report = match trainer::train(&mut problem, &config.trainer_config(), observer) {
-        Ok(r) => r,
-        Err(TrainError::Objective(e)) => return Err(e),
-        Err(TrainError::Diverged {
+
+    /// Steps run so far.
+    pub fn iterations_run(&self) -> usize {
+        self.run.iterations_run()
+    }
+
+    /// Whether the run has ended (no further step runs).
+    pub fn has_ended(&self) -> bool {
+        self.run.has_ended()
+    }
+
+    /// `f` of the system with the best parameters so far (what [`Session::finish`] would give
+    /// now), the current ones put back afterwards.
+    ///
+    /// # Errors
+    /// A failure to refresh y* with either set of parameters.
+    pub fn with_best<R>(&mut self, f: impl FnOnce(&DiffeoDs) -> R) -> Result<R, DsError> {
+        self.run.with_best(|p| f(p.ds.borrow()))
+    }
+
+    /// Ends the run: the system with the best parameters seen and a refreshed y*, and the
+    /// report.
+    ///
+    /// # Errors
+    /// As [`train`].
+    pub fn finish(self) -> Result<(D, TrainReport), DsError> {
+        let (problem, report) = self.run.finish().map_err(ds_error)?;
+        let initial = report.initial.expect("Selection::Every scores the start");
+        Ok((
+            problem.ds,
+            TrainReport {
+                initial_loss: initial.loss,
+                best_loss: report.best.criterion,
+                final_train_loss: report.best.loss,
+                best_iteration: report.best_iteration,
+                iterations_run: report.iterations_run,
+                rollbacks: report.rollbacks,
+                termination: report.termination,
+                history: report.history,
+                attempt: 0,
+                seconds: report.seconds,
+            },
+        ))
+    }
+}
+
+/// The loop's error as the crate's.
+fn ds_error(e: TrainError<DsError>) -> DsError {
+    match e {
+        TrainError::Objective(e) => e,
+        TrainError::Diverged {
             iteration,
             retries,
             learning_rate,
-        }) => {
-            return Err(DsError::Diverged {
-                iteration,
-                retries,
-                learning_rate,
-            });
-        }
-        Err(TrainError::InvalidConfig(m)) => return Err(DsError::InvalidConfig(m)),
-        Err(TrainError::NonFiniteStart) => {
+        } => DsError::Diverged {
+            iteration,
+            retries,
+            learning_rate,
+        },
+        TrainError::InvalidConfig(m) => DsError::InvalidConfig(m),
+        TrainError::NonFiniteStart => {
             unreachable!("the rollback policy never stops on a non-finite step")
         }
-    };
-    let initial = report.initial.expect("Selection::Every scores the start");
-    Ok(TrainReport {
-        initial_loss: initial.loss,
-        best_loss: report.best.criterion,
-        final_train_loss: report.best.loss,
-        best_iteration: report.best_iteration,
-        iterations_run: report.iterations_run,
-        rollbacks: report.rollbacks,
-        termination: report.termination,
-        history: report.history,
-        attempt: 0,
-        seconds: report.seconds,
-    })
+    }
 }
 
 /// The diffeomorphic system and its data as a `neural_field::trainer::Objective`.
-struct DsObjective<'a> {
-    ds: &'a mut DiffeoDs,
+struct DsObjective<'a, D> {
+    ds: D,
     data: &'a TrainingData,
     validation: Option<&'a TrainingData>,
-    config: &'a TrainConfig,
+    config: TrainConfig,
     /// The fixed subsets of the loss monitor.
     train_subset: TrainingData,
     val_subset: Option<TrainingData>,
@@ -411,16 +510,17 @@ struct DsObjective<'a> {
     cursor: usize,
 }
 
-impl Objective for DsObjective<'_> {
+impl<D: BorrowMut<DiffeoDs>> Objective for DsObjective<'_, D> {
     type Error = DsError;
 
     fn params(&self) -> Vec<f64> {
-        self.ds.params()
+        self.ds.borrow().params()
     }
 
     fn update(&mut self, params: &[f64]) -> Result<(), DsError> {
-        self.ds.set_params(params);
-        let net = self.ds.flow_mut().field_mut();
+        let ds = self.ds.borrow_mut();
+        ds.set_params(params);
+        let net = ds.flow_mut().field_mut();
         if net.spec().spectral_norm.is_some() {
             // One power-iteration round per step, as spectral normalisation prescribes.
             net.update_spectral_norm();
@@ -429,12 +529,13 @@ impl Objective for DsObjective<'_> {
     }
 
     fn restore(&mut self, params: &[f64]) -> Result<(), DsError> {
-        self.ds.set_params(params);
-        self.ds.refresh_latent_target()
+        let ds = self.ds.borrow_mut();
+        ds.set_params(params);
+        ds.refresh_latent_target()
     }
 
     fn loss_and_gradient(&mut self, _step: usize) -> Result<Option<(f64, Vec<f64>)>, DsError> {
-        let (data, config) = (self.data, self.config);
+        let (data, config) = (self.data, &self.config);
         let n = data.len();
         let rows: Vec<usize> = match config.minibatch {
             Minibatch::Full => self.order.clone(),
@@ -455,7 +556,14 @@ impl Objective for DsObjective<'_> {
         let trajectory_rows = config.trajectory.map(|t| {
             data.stratified_rows(t.points_per_demo, |stride| self.rng.random_range(0..stride))
         });
-        match objective(self.ds, data, &xs, &vs, trajectory_rows.as_deref(), config) {
+        match objective(
+            self.ds.borrow_mut(),
+            data,
+            &xs,
+            &vs,
+            trajectory_rows.as_deref(),
+            config,
+        ) {
             Ok(v) => Ok(Some(v)),
             Err(DsError::NonFinite { .. }) => Ok(None),
             Err(e) => Err(e),
@@ -463,13 +571,16 @@ impl Objective for DsObjective<'_> {
     }
 
     fn criterion(&mut self) -> Result<Score, DsError> {
-        let ds = &mut *self.ds;
+        let ds = self.ds.borrow_mut();
         ds.refresh_latent_target()?;
         let mode = JacobianMode::Tangent;
         let train_loss = loss(ds, &self.train_subset, mode)?;
         let monitored = match (self.config.monitor, &self.val_subset) {
             (Monitor::Rollout, _) => rollout_error(ds, self.validation.unwrap_or(self.data))?,
             (Monitor::RolloutArea, _) => rollout_area(ds, self.validation.unwrap_or(self.data))?,
+            (Monitor::Solution, _) => {
+                crate::solution_error(ds, self.validation.unwrap_or(self.data))?
+            }
             (_, Some(v)) => loss(ds, v, mode)?,
             (_, None) => train_loss,
         };
@@ -531,6 +642,73 @@ mod tests {
             )),
             Err(DsError::InvalidConfig(_))
         ));
+    }
+
+    #[test]
+    fn solution_error_of_the_identity_flow_is_the_hand_computed_exact_error() {
+        let ds = identity_flow_system(2);
+        // f(x) = −x: the solution is x(τ) = e^{−τ} x_0, exactly, while Euler's is (1 − dt)^k x_0.
+        // Against samples of the exact solution the monitor is 0 and the rollout error is
+        // Euler's own; against a demonstration that stands still, e^{−k dt} replaces (1 − dt)^k.
+        let (dt, n) = (0.1, 5);
+        let x0 = [0.5, -0.2];
+        let exact: Vec<f64> = (0..n)
+            .flat_map(|k| x0.map(|x| x * (-(k as f64) * dt).exp()))
+            .collect();
+        let v = vec![0.0; exact.len()];
+        let data = TrainingData::from_demos(2, &[(&exact, &v, dt)]).unwrap();
+        let got = crate::solution_error(&ds, &data).unwrap();
+        assert!(got <= 1e-30, "{got}");
+        assert!(rollout_error(&ds, &data).unwrap() > 1e-6);
+        let still = x0.repeat(n);
+        let data = TrainingData::from_demos(2, &[(&still, &v, dt)]).unwrap();
+        let expected: f64 = (0..n)
+            .map(|k| {
+                let s = 1.0 - (-(k as f64) * dt).exp();
+                s * s * (0.5f64 * 0.5 + 0.2 * 0.2)
+            })
+            .sum::<f64>()
+            / n as f64;
+        let got = crate::solution_error(&ds, &data).unwrap();
+        assert!((got - expected).abs() <= 1e-15, "{got} vs {expected}");
+        // No sampling interval: no times to solve at.
+        let flat = TrainingData::new(2, still.clone(), still).unwrap();
+        assert!(matches!(
+            crate::solution_error(&ds, &flat),
+            Err(DsError::InvalidConfig(_))
+        ));
+    }
+
+    #[test]
+    fn solution_error_of_a_random_field_tracks_its_euler_rollouts() {
+        // A random (not the identity) field on LASA-like data: the closed form and Euler's
+        // rollouts differ by the time stepper's error only, O(dt).
+        let mut spec = NetworkSpec::mlp(2, 2, 16, Activation::Tanh);
+        spec.seed = 3;
+        let flow = Flow::pinned(
+            Network::new(spec).unwrap(),
+            Integration::default(),
+            vec![0.0, 0.0],
+        )
+        .unwrap();
+        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0]).unwrap();
+        let (dt, n) = (0.004, 1000);
+        let demo: Vec<f64> = (0..n)
+            .flat_map(|k| {
+                let s = k as f64 / (n - 1) as f64;
+                [0.4 * (1.0 - s), 0.3 * (1.0 - s) * (3.0 * s).sin()]
+            })
+            .collect();
+        let v = vec![0.0; demo.len()];
+        let data = TrainingData::from_demos(2, &[(&demo, &v, dt)]).unwrap();
+        let (solution, euler) = (
+            crate::solution_error(&ds, &data).unwrap(),
+            rollout_error(&ds, &data).unwrap(),
+        );
+        assert!(
+            (solution - euler).abs() <= 0.02 * euler,
+            "{solution} vs {euler}"
+        );
     }
 
     #[test]
