@@ -373,7 +373,7 @@ fn the_best_so_far_is_scored_without_disturbing_the_run() {
     // The best so far is step 2's parameters (criterion 1), not the current step 4's.
     let at_best = run.with_best(|o| o.theta.clone()).unwrap();
     assert_eq!(at_best, whole.stepped[1]);
-    assert_eq!(run.best().criterion, 1.0);
+    assert_eq!(run.best().criterion.to_bits(), 1.0f64.to_bits());
     run.run_until(6, |_| ControlFlow::Continue(())).unwrap();
     let (obj, _) = run.finish().unwrap();
     assert_eq!(obj.stepped, whole.stepped);
