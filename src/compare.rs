@@ -327,10 +327,27 @@ pub struct CompareSettings {
 /// ([`SdsEfConfig::default`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SdsEfRelease {
-    /// Evenly spaced training pairs per demonstration.
+    /// Evenly spaced training pairs per demonstration, at most: demonstrations that all have
+    /// no more samples than this (the release's own preprocessing leaves about 235) train on
+    /// every sample, as the release does ([`SdsEfRelease::training_data`]).
     pub points_per_demo: usize,
     /// Model and schedule (its `seed` is replaced by the trial's seed).
     pub config: SdsEfConfig,
+}
+
+impl SdsEfRelease {
+    /// The demonstrations the release trains on: all of `train` when no demonstration is
+    /// longer than `points_per_demo`, else `points_per_demo` evenly spaced samples of each.
+    ///
+    /// # Errors
+    /// Demonstrations of which some are longer than `points_per_demo` and some shorter.
+    pub fn training_data(&self, train: &ShapeData) -> Result<ShapeData, lasa_data::LasaError> {
+        if train.demos.iter().all(|d| d.len() <= self.points_per_demo) {
+            Ok(train.clone())
+        } else {
+            train.subsample_to(self.points_per_demo)
+        }
+    }
 }
 
 impl Default for SdsEfRelease {
@@ -514,14 +531,17 @@ pub fn run_method(
             (repros, Some(report.final_train_loss), fit_seconds)
         }
         MethodKind::SdsEf | MethodKind::SdsEfRelease => {
-            let (own, points_per_demo) = match method {
-                MethodKind::SdsEf => (settings.sdsef, settings.sdsef_points_per_demo),
+            let (own, data) = match method {
+                MethodKind::SdsEf => (
+                    settings.sdsef,
+                    train.subsample_to(settings.sdsef_points_per_demo)?,
+                ),
                 _ => (
                     settings.sdsef_release.config,
-                    settings.sdsef_release.points_per_demo,
+                    settings.sdsef_release.training_data(&train)?,
                 ),
             };
-            let (xs, vs) = train.subsample_to(points_per_demo)?.training_pairs_flat();
+            let (xs, vs) = data.training_pairs_flat();
             let demos = [Demonstration::new(&xs, &vs, train.dt)];
             let config = SdsEfConfig { seed, ..own };
             let (model, report) =

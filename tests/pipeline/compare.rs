@@ -271,6 +271,39 @@ fn every_method_is_bit_reproducible_for_a_seed() {
 }
 
 #[test]
+fn the_release_variant_trains_on_every_sample_of_the_releases_own_preprocessing() {
+    use odemorph::compare::SdsEfRelease;
+    let release = SdsEfRelease::default();
+    for shape in [Shape::Sshape, Shape::NShape] {
+        // The release's pipeline leaves ≈ 235 samples per demonstration, fewer than the 250
+        // of the release's density on the project's 1 000: it trains on all of them.
+        let official = BenchShape::load(shape, Preprocessing::Official)
+            .unwrap()
+            .data;
+        assert!(
+            official
+                .demos
+                .iter()
+                .all(|d| d.len() < release.points_per_demo)
+        );
+        let kept = release.training_data(&official).unwrap();
+        assert_eq!(kept.training_pairs_flat(), official.training_pairs_flat());
+        // The project's 1 000 samples are thinned to 250 evenly spaced ones, ends included.
+        let project = BenchShape::load(shape, Preprocessing::Project)
+            .unwrap()
+            .data;
+        let thinned = release.training_data(&project).unwrap();
+        for (t, p) in thinned.demos.iter().zip(&project.demos) {
+            assert_eq!(t.len(), release.points_per_demo);
+            assert_eq!(
+                (t.pos[0], t.pos[t.len() - 1]),
+                (p.pos[0], p.pos[p.len() - 1])
+            );
+        }
+    }
+}
+
+#[test]
 fn official_preprocessing_ends_every_demo_at_the_goal_and_the_fields_converge_there() {
     // The shape whose common goal is farthest from the origin.
     let bench = Shape::ALL
