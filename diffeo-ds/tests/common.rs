@@ -1,23 +1,14 @@
 //! Shared builders for the tests.
 
-use diffeo_ds::neural_field::{Activation, Architecture, Init, Network, NetworkSpec};
+use diffeo_ds::neural_field::{Activation, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{DiffeoDs, Flow, Integration, LatentDynamics};
 
 /// A seeded random MLP field of dimension `d`.
 pub fn mlp(d: usize, layers: usize, width: usize, seed: u64) -> Network {
     Network::new(NetworkSpec {
-        architecture: Architecture::Mlp {
-            hidden_layers: layers,
-            width,
-        },
-        activation: Activation::Tanh,
-        input_dim: d,
         seed,
-        init: Init::Default,
-        spectral_norm: None,
-        output_dim: None,
-        time_input: true,
+        ..NetworkSpec::mlp(d, layers, width, Activation::Tanh)
     })
     .unwrap()
 }

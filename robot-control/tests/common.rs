@@ -4,9 +4,7 @@
 // Joint loops index several arrays at once.
 #![allow(clippy::needless_range_loop)]
 
-use robot_control::diffeo_ds::neural_field::{
-    Activation, Architecture, Init, Network, NetworkSpec,
-};
+use robot_control::diffeo_ds::neural_field::{Activation, Network, NetworkSpec};
 use robot_control::diffeo_ds::ode_solvers::Method;
 use robot_control::diffeo_ds::pose;
 use robot_control::diffeo_ds::{
@@ -18,17 +16,8 @@ use robot_control::{Command, ControlError, Controller, ControllerConfig};
 /// A seeded random MLP field of dimension `d` (`layers` × `width`).
 pub fn mlp(d: usize, layers: usize, width: usize, seed: u64) -> Network {
     Network::new(NetworkSpec {
-        architecture: Architecture::Mlp {
-            hidden_layers: layers,
-            width,
-        },
-        activation: Activation::Tanh,
-        input_dim: d,
         seed,
-        init: Init::Default,
-        spectral_norm: None,
-        output_dim: None,
-        time_input: true,
+        ..NetworkSpec::mlp(d, layers, width, Activation::Tanh)
     })
     .unwrap()
 }

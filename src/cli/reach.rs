@@ -486,13 +486,7 @@ impl Figure for Paths<'_> {
                 .map_err(plot::de)?
                 .label("demonstration")
                 .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 8, y)], BLUE.stroke_width(2)));
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 12))
-                .draw()
-                .map_err(plot::de)?;
+            plot::draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
         }
         Ok(())
     }

@@ -157,14 +157,7 @@ impl Figure for FieldFigure<'_> {
             .map_err(de)?
             .label("target x*")
             .legend(|(x, y)| Cross::new((x + 10, y), 6, BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 15))
-            .draw()
-            .map_err(de)?;
+        super::draw_legend(&mut chart, SeriesLabelPosition::UpperLeft, 15)?;
         colour_bar(
             &bar,
             0.0,

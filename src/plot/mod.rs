@@ -77,6 +77,31 @@ pub fn write_figure(stem: &Path, size: (u32, u32), figure: &impl Figure) -> Resu
     Ok([png, svg])
 }
 
+/// Draws `chart`'s series labels at `position` in a white box with a black border, in a
+/// sans-serif font of `font_size` (the legend of every figure here).
+///
+/// # Errors
+/// A drawing failure.
+pub fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<()>
+where
+    DB: DrawingBackend + 'a,
+    DB::ErrorType: 'static,
+    CT: plotters::coord::CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", font_size))
+        .draw()
+        .map_err(de)
+}
+
 /// Converts a plotters drawing error to anyhow.
 pub fn de<E: std::error::Error + Send + Sync>(e: DrawingAreaErrorKind<E>) -> anyhow::Error {
     anyhow!("drawing failed: {e}")

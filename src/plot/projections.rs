@@ -93,13 +93,7 @@ impl Figure for ProjectionFigure<'_> {
                     BLACK.stroke_width(2),
                 )))
                 .map_err(de)?;
-            chart
-                .configure_series_labels()
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 12))
-                .draw()
-                .map_err(de)?;
+            super::draw_legend(&mut chart, SeriesLabelPosition::MiddleRight, 12)?;
         }
         Ok(())
     }

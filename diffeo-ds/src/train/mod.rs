@@ -430,16 +430,6 @@ impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
         self.run.run_until(steps, observer).map_err(ds_error)
     }
 
-    /// Steps run so far.
-    pub fn iterations_run(&self) -> usize {
-        self.run.iterations_run()
-    }
-
-    /// Whether the run has ended (no further step runs).
-    pub fn has_ended(&self) -> bool {
-        self.run.has_ended()
-    }
-
     /// `f` of the system with the best parameters so far (what [`Session::finish`] would give
     /// now), the current ones put back afterwards.
     ///
