@@ -215,3 +215,23 @@ fn rk4_is_the_three_eighths_rule_with_an_alias() {
     ]));
     assert!(err.contains("rk4 (or rk4-38)"), "{err}");
 }
+
+#[test]
+fn a_closed_pipe_ends_the_command_quietly() {
+    // The reader is gone before the command writes (as `odemorph … | head` leaves it): the
+    // first write fails with a broken pipe, deterministically.
+    let (reader, writer) = std::io::pipe().expect("a pipe");
+    drop(reader);
+    let out = Command::new(env!("CARGO_BIN_EXE_odemorph"))
+        .args(["fk", "--q", "0,-0.785,0,-2.356,0,1.571,0.785"])
+        .stdout(writer)
+        .output()
+        .expect("binary runs");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        out.status.success(),
+        "status {:?}, stderr: {err}",
+        out.status
+    );
+    assert!(err.is_empty(), "{err}");
+}

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 
 use diffeo_ds::{DataRecord, Normalization};
 use lasa_data::{DemoError, EndTolerance};
+use learn::demos::{Demonstrations as Demos, FileOptions, FrameChoice};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArrayDyn};
-use odemorph::demos::{Demonstrations as Demos, FileOptions, FrameChoice};
 use pyo3::exceptions::{PyOSError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

@@ -1,8 +1,8 @@
 //! `odemorph.lasa`: the bundled LASA handwriting shapes, normalised as the CLI trains on them.
 
 use lasa_data::Shape;
+use learn::pipeline::ShapeSet;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayMethods};
-use odemorph::pipeline::ShapeSet;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 

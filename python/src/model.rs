@@ -7,10 +7,10 @@ use diffeo_ds::{
     JacobianMode, Normalization, Progress, RolloutConfig, SavedModel, TimeStepper, TrainReport,
     TrainingData,
 };
+use learn::pipeline;
+use learn::progress::Bar;
+use learn::settings::TrainSettings;
 use numpy::IntoPyArray;
-use odemorph::pipeline;
-use odemorph::progress::Bar;
-use odemorph::settings::TrainSettings;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyString};

@@ -1,12 +1,12 @@
 //! `odemorph ablate solvers|arch|jacobian`: the paper's ablations (Fig. 1–4, computed by
-//! [`odemorph::ablation`]), each written as a table (CSV, Markdown, JSON) and a plot.
+//! [`lasa_bench::ablation`]), each written as a table (CSV, Markdown, JSON) and a plot.
 
 use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::{Args, ValueEnum};
-use odemorph::ablation::{self, JacobianAblation, Row};
-use odemorph::plot::{self, BoxChart, BoxFigure, BoxGroup, LabelledPoint, ScatterFigure};
+use lasa_bench::ablation::{self, JacobianAblation, Row};
+use lasa_bench::plot::{self, BoxChart, BoxFigure, BoxGroup, LabelledPoint, ScatterFigure};
 use serde::Serialize;
 
 use super::train::prepare_out_dir;
@@ -104,7 +104,7 @@ pub fn run(args: &AblateArgs) -> Result<()> {
             write_jacobian_figure(&out, a)?;
         }
     }
-    println!("wrote {}", out.display());
+    outln!("wrote {}", out.display())?;
     Ok(())
 }
 
@@ -112,7 +112,7 @@ pub fn run(args: &AblateArgs) -> Result<()> {
 fn write_tables(
     out: &Path,
     md: &str,
-    csv: &odemorph::csv_table::CsvTable,
+    csv: &learn::csv_table::CsvTable,
     results: &impl Serialize,
 ) -> Result<()> {
     csv.write(&out.join("table.csv"))?;
@@ -121,7 +121,7 @@ fn write_tables(
         &out.join("results.json"),
         serde_json::to_string_pretty(results)?.as_bytes(),
     )?;
-    print!("{md}");
+    out!("{md}")?;
     Ok(())
 }
 

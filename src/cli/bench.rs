@@ -9,26 +9,24 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use baselines::{DmpConfig, SdsEfConfig};
 use clap::Args;
-use lasa_data::Shape;
-use odemorph::compare::{
-    self, BenchShape, CompareSettings, DmpScalingName, MethodKind, Preprocessing, Protocol,
+use lasa_bench::compare::{
+    BenchShape, CompareSettings, DmpScalingName, Job, MethodKind, Preprocessing, Protocol,
     SdsEfRelease, Trial,
 };
-use odemorph::names::NameParser;
-use odemorph::pipeline;
-use odemorph::plot;
-use odemorph::progress;
-use odemorph::report::{self, MissingJob};
-use odemorph::settings::TrainFlags;
+use lasa_bench::sweep::Sweep;
+use lasa_data::Shape;
+use learn::names::NameParser;
+use learn::progress;
+use learn::settings::TrainFlags;
 use rayon::prelude::*;
 
 use super::train::{parse_shape_list, prepare_out_dir};
 
-/// Arguments of `odemorph lasa-bench`.
 /// The shapes of `--shapes`, parsed with the command line.
 #[derive(Debug, Clone)]
 struct ShapeList(Vec<Shape>);
 
+/// Arguments of `odemorph lasa-bench`.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
     /// `all` or a comma-separated list of shape names.
@@ -65,7 +63,7 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 250)]
     sdsef_patience: usize,
     /// SDS-EF: wall-clock training budget, e.g. `90s` (the equal-time variant); none by default.
-    #[arg(long, value_parser = odemorph::settings::parse_seconds)]
+    #[arg(long, value_parser = learn::settings::parse_seconds)]
     sdsef_budget: Option<f64>,
     /// DMP: forcing-term scaling of re-targeted rollouts (generalisation): `per-axis`
     /// (Ijspeert et al.) or `unscaled`.
@@ -92,22 +90,8 @@ pub struct BenchArgs {
     flags: TrainFlags,
 }
 
-/// The items of `given` in the order of `all`, without repeats.
-fn in_order<T: Copy + PartialEq>(given: &[T], all: &[T]) -> Vec<T> {
-    all.iter().copied().filter(|t| given.contains(t)).collect()
-}
-
 /// Runs `odemorph lasa-bench`.
 pub fn run(args: &BenchArgs) -> Result<()> {
-    let methods = in_order(&args.methods, &MethodKind::ALL);
-    let protocols = in_order(&args.protocols, &Protocol::ALL);
-    let preprocessing = args.preprocessing;
-    if args.trials == 0 {
-        bail!("--trials must be at least 1");
-    }
-    let shapes = args.shapes.0.clone();
-    let ode = args.flags.resolve()?;
-    ode.validate()?;
     let settings = CompareSettings {
         sdsef: SdsEfConfig {
             epochs: args.sdsef_epochs,
@@ -120,121 +104,63 @@ pub fn run(args: &BenchArgs) -> Result<()> {
             scaling: args.dmp_scaling.into(),
             ..DmpConfig::default()
         },
-        ode,
+        ode: args.flags.resolve()?,
         sdsef_points_per_demo: args.sdsef_points_per_demo,
         sdsef_release: SdsEfRelease::default(),
     };
-    prepare_out_dir(&args.out)?;
-    let config = format!(
-        "# lasa-bench: methods {}, protocols {}, preprocessing {}, {} trial(s) from seed {}\n\
-         # SDS-EF: {:?}\n# DMP: {:?}\n# ODE method:\n{}",
-        names(&methods, |m| m.name()),
-        names(&protocols, |p| p.name()),
-        preprocessing.name(),
-        args.trials,
-        settings.ode.seed,
-        settings.sdsef,
-        settings.dmp,
-        settings.ode.to_toml()
-    );
-    diffeo_ds::write_atomically(&args.out.join("config.toml"), config.as_bytes())?;
+    let sweep = Sweep {
+        reuse_from: args.reuse_from.clone(),
+        ..Sweep::new(
+            args.out.clone(),
+            &args.methods,
+            &args.protocols,
+            args.shapes.0.clone(),
+            args.trials,
+            args.preprocessing,
+            settings,
+        )?
+    };
+    prepare_out_dir(&sweep.out)?;
+    sweep.write_config()?;
     progress::install_ctrlc();
 
-    let benches: Vec<BenchShape> = shapes
+    let benches: Vec<BenchShape> = sweep
+        .shapes
         .iter()
-        .map(|&s| BenchShape::load(s, preprocessing))
+        .map(|&s| BenchShape::load(s, sweep.preprocessing))
         .collect::<Result<_>>()?;
-    let mut jobs = Vec::new();
-    for &protocol in &protocols {
-        for bench in &benches {
-            for t in 0..args.trials as u64 {
-                for &method in &methods {
-                    jobs.push((protocol, bench, settings.ode.seed + t, method));
-                }
-            }
-        }
-    }
+    let bench_of = |job: &Job| benches.iter().find(|b| b.shape == job.shape);
+    let jobs = sweep.jobs();
     let total = jobs.len();
     let done = Mutex::new(0usize);
     let start = Instant::now();
-    let trial_dir = args.out.join("trials");
-    std::fs::create_dir_all(&trial_dir)?;
     // Per job: the trial, or (report-only) the job with no saved trial, or an error.
-    let results: Vec<Result<std::result::Result<Trial, MissingJob>>> = jobs
+    let results: Vec<Result<std::result::Result<Trial, Job>>> = jobs
         .par_iter()
-        .map(|&(protocol, bench, seed, method)| {
-            let name = format!(
-                "{}-{}-{}-seed{seed}",
-                protocol.name(),
-                method.name(),
-                bench.shape.name()
-            );
-            let key = compare::trial_key(method, &settings, preprocessing);
-            let file = format!("{name}.json");
-            let saved = trial_dir.join(&file);
-            let reuse = args.resume || args.report_only;
+        .map(|job| {
             // Saved trials are read only when they may be reused.
-            let found = reuse
-                .then(|| {
-                    std::iter::once(saved.clone())
-                        .chain(args.reuse_from.iter().map(|d| d.join("trials").join(&file)))
-                        .find_map(|path| compare::load_trial(&path, &key))
-                })
+            let found = (args.resume || args.report_only)
+                .then(|| sweep.saved(job))
                 .flatten();
             let trial = match found {
                 Some(trial) => trial,
-                None if args.report_only => {
-                    return Ok(Err(MissingJob {
-                        protocol,
-                        method,
-                        shape: bench.shape,
-                        seed,
-                    }));
-                }
+                None if args.report_only => return Ok(Err(*job)),
+                None if progress::interrupted() => bail!("interrupted"),
                 None => {
-                    if progress::interrupted() {
-                        bail!("interrupted");
-                    }
-                    let run = compare::run_method(
-                        bench,
-                        method,
-                        protocol,
-                        seed,
-                        &settings,
-                        &progress::interrupted,
-                    )
-                    .with_context(|| name.clone())?;
-                    let trial = Trial {
-                        protocol,
-                        method,
-                        shape: bench.shape.name().into(),
-                        seed,
-                        key,
-                        run,
-                    };
-                    let dir = args.out.join("rollouts").join(protocol.name());
-                    std::fs::create_dir_all(&dir)?;
-                    let eval = protocol.split(&bench.data)?.1;
-                    let demos: Vec<Vec<[f64; 2]>> =
-                        eval.demos.iter().map(|d| d.pos.clone()).collect();
-                    pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros)
-                        .write(&dir.join(format!(
-                            "{}-{}-seed{seed}.csv",
-                            trial.shape,
-                            method.name()
-                        )))?;
-                    diffeo_ds::write_atomically(
-                        &saved,
-                        serde_json::to_string_pretty(&trial)?.as_bytes(),
-                    )?;
-                    trial
+                    let bench = bench_of(job).context("a shape outside the sweep")?;
+                    sweep.run_job(job, bench, &progress::interrupted)?
                 }
             };
             let mut d = done.lock().unwrap_or_else(|e| e.into_inner());
             *d += 1;
             eprintln!(
-                "[{}/{}] {name}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
-                *d, total, trial.run.mean.mse, trial.run.mean.sea, trial.run.fit_seconds
+                "[{}/{}] {}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
+                *d,
+                total,
+                job.name(),
+                trial.run.mean.mse,
+                trial.run.mean.sea,
+                trial.run.fit_seconds
             );
             Ok(Ok(trial))
         })
@@ -247,38 +173,14 @@ pub fn run(args: &BenchArgs) -> Result<()> {
     for r in results {
         match r {
             Ok(Ok(t)) => trials.push(t),
-            Ok(Err(name)) => not_run.push(name),
+            Ok(Err(job)) => not_run.push(job),
             Err(e) => failures.push(format!("{e:#}")),
         }
     }
     let wall = (!args.report_only).then(|| start.elapsed().as_secs_f64());
-
-    let mut md = report::introduction(preprocessing, args.trials, settings.ode.seed);
-    for &protocol in &protocols {
-        md.push_str(&report::protocol_table(
-            protocol, &shapes, &methods, &trials,
-        ));
-        plot::write_figure(
-            &args.out.join(format!("boxplot-{}", protocol.name())),
-            (900, 900),
-            &report::box_figure(protocol, &methods, &trials),
-        )?;
-    }
-    md.push_str(&report::closing_notes(
-        &trials,
-        &failures,
-        &not_run,
-        shapes.len(),
-        wall,
-    ));
-    report::per_demo_csv(&trials).write(&args.out.join("per_demo.csv"))?;
-    diffeo_ds::write_atomically(&args.out.join("table.md"), md.as_bytes())?;
-    diffeo_ds::write_atomically(
-        &args.out.join("trials.json"),
-        serde_json::to_string_pretty(&trials)?.as_bytes(),
-    )?;
-    print!("{md}");
-    println!("wrote {}", args.out.display());
+    let md = sweep.write_report(&trials, &failures, &not_run, wall)?;
+    out!("{md}")?;
+    outln!("wrote {}", args.out.display())?;
     if !failures.is_empty() {
         bail!(
             "{} of {total} jobs failed (the tables hold the others): {}",
@@ -287,8 +189,4 @@ pub fn run(args: &BenchArgs) -> Result<()> {
         );
     }
     Ok(())
-}
-
-fn names<T>(items: &[T], name: fn(&T) -> &'static str) -> String {
-    items.iter().map(name).collect::<Vec<_>>().join(",")
 }

@@ -13,7 +13,7 @@ use diffeo_ds::{
     DataRecord, Frame, JacobianMode, MovedGoal, PathCheck, PathOutcome, RolloutConfig, SavedModel,
     TimeStepper,
 };
-use odemorph::rng::SplitMix64;
+use learn::rng::SplitMix64;
 use rayon::prelude::*;
 use serde::Serialize;
 
@@ -328,7 +328,7 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         passed,
         seconds: clock.elapsed().as_secs_f64(),
     };
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?)?;
     if !report.passed {
         bail!("check failed: see the JSON report on stdout");
     }

@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use anyhow::Result;
 use clap::Args;
 use diffeo_ds::SavedModel;
-use odemorph::demos::{Demonstrations, FrameChoice};
-use odemorph::pipeline;
+use learn::demos::{Demonstrations, FrameChoice};
+use learn::pipeline;
 
 use super::train::{prepare_out_dir, summary_line, write_outputs};
 
@@ -57,7 +57,7 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     if !own {
         let trained_on = record.map_or_else(
             || "records no training data".to_string(),
-            |r| format!("was trained on {}", odemorph::demos::describe(&r.source)),
+            |r| format!("was trained on {}", learn::demos::describe(&r.source)),
         );
         eprintln!(
             "note: scoring on {}, which are not the model's training data (it {trained_on})",
@@ -72,15 +72,18 @@ pub fn run(args: &EvalArgs) -> Result<()> {
     }
     let m = &eval.metrics;
     if args.json {
-        println!("{}", serde_json::to_string_pretty(m)?);
+        outln!("{}", serde_json::to_string_pretty(m)?)?;
     } else {
         let whose = if own { "training data" } else { "other data" };
-        println!(
+        outln!(
             "data {} ({whose}, {}-D, scale {:.6} {} per unit)",
-            m.data, m.dim, m.scale, m.unit
-        );
+            m.data,
+            m.dim,
+            m.scale,
+            m.unit
+        )?;
         let u = &m.unit;
-        println!("demo   MSE[{u}²]      SEA[{u}²]      DTW[{u}]   endpoint[{u}]");
+        outln!("demo   MSE[{u}²]      SEA[{u}²]      DTW[{u}]   endpoint[{u}]")?;
         // The swept area is defined for planar data only.
         let sea = |v: f64| {
             if v.is_nan() {
@@ -90,23 +93,23 @@ pub fn run(args: &EvalArgs) -> Result<()> {
             }
         };
         for (k, d) in m.task.per_demo.iter().enumerate() {
-            println!(
+            outln!(
                 "{k:4} {:13.6} {:>13} {:12.6} {:14.6}",
                 d.mse,
                 sea(d.sea),
                 d.dtw,
                 d.endpoint_error
-            );
+            )?;
         }
         let d = &m.task.mean;
-        println!(
+        outln!(
             "mean {:13.6} {:>13} {:12.6} {:14.6}",
             d.mse,
             sea(d.sea),
             d.dtw,
             d.endpoint_error
-        );
-        println!("{}", summary_line(m));
+        )?;
+        outln!("{}", summary_line(m))?;
     }
     Ok(())
 }

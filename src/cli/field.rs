@@ -49,6 +49,6 @@ pub fn run(args: &FieldArgs) -> Result<()> {
         mode: mode.name(),
         lyapunov: v,
     };
-    println!("{}", serde_json::to_string(&out)?);
+    outln!("{}", serde_json::to_string(&out)?)?;
     Ok(())
 }

@@ -101,7 +101,7 @@ pub fn run_fk(args: &FkArgs) -> Result<()> {
         within_limits: a.within_limits,
         violating_joints: a.violations.joints().map(|i| i + 1).collect(),
     };
-    println!("{}", serde_json::to_string(&out)?);
+    outln!("{}", serde_json::to_string(&out)?)?;
     Ok(())
 }
 
@@ -139,6 +139,6 @@ pub fn run_ik(args: &IkArgs) -> Result<()> {
         attempts: sol.attempts,
         iterations: sol.iterations,
     };
-    println!("{}", serde_json::to_string(&out)?);
+    outln!("{}", serde_json::to_string(&out)?)?;
     Ok(())
 }

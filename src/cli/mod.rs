@@ -1,5 +1,22 @@
 //! Subcommand implementations.
 
+/// `println!` that returns the write's `io::Result` instead of panicking: a reader that closes
+/// the pipe early (`odemorph … | head`) ends the command, and `main` exits quietly on it.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        writeln!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
+/// `print!` as [`outln!`] does it: the write's `io::Result`, never a panic.
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        write!(std::io::stdout().lock(), $($arg)*)
+    }};
+}
+
 pub mod ablate;
 pub mod bench;
 pub mod check;

@@ -75,7 +75,7 @@ struct OdeReport {
 /// solve.
 pub fn run(args: &OdeArgs) -> Result<()> {
     let report = solve(args)?;
-    println!("{}", serde_json::to_string_pretty(&report)?);
+    outln!("{}", serde_json::to_string_pretty(&report)?)?;
     Ok(())
 }
 

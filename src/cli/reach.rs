@@ -16,11 +16,11 @@ use anyhow::{Context, Result, bail};
 use clap::Args;
 use diffeo_ds::{DiffeoDs, LatentDynamics, TrainingData};
 use franka_kin::{IkConfig, JointVector, Pose, READY_POSE, Task, VelocityIkConfig};
+use lasa_bench::plot::{self, Figure};
+use learn::progress::{self, Bar};
+use learn::rng::SplitMix64;
+use learn::settings::{AttemptSelection, TrainFlags, TrainSettings};
 use nalgebra::{Translation3, Vector3};
-use odemorph::plot::{self, Figure};
-use odemorph::progress::{self, Bar};
-use odemorph::rng::SplitMix64;
-use odemorph::settings::{Selection, TrainFlags, TrainSettings};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use robot_control::{Controller, ControllerConfig};
@@ -246,7 +246,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
     // One demonstration without rollouts to compare: one attempt, whatever the defaults say.
     let settings = TrainSettings {
         attempts: 1,
-        select_by: Selection::Rollout,
+        select_by: AttemptSelection::Rollout,
         ..args.flags.resolve()?
     };
     prepare_out_dir(&args.out)?;
@@ -397,7 +397,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
             trials: &summary.trials,
         },
     )?;
-    println!(
+    outln!(
         "{} trials: max final error {:.2} mm, all < 5 mm: {}, limits violated: {}, max |q̇|/q̇_max {:.2}, max |q̈|/q̈_max {:.3}, max |q⃛|/q⃛_max {:.3}, min limit margin {:.3} rad",
         summary.trials.len(),
         max_err * 1e3,
@@ -407,8 +407,8 @@ pub fn run(args: &ReachArgs) -> Result<()> {
         summary.max_joint_acceleration_ratio,
         summary.max_joint_jerk_ratio,
         summary.min_joint_limit_margin_rad
-    );
-    println!("wrote {}", args.out.display());
+    )?;
+    outln!("wrote {}", args.out.display())?;
     Ok(())
 }
 

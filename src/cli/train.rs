@@ -6,12 +6,12 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use clap::Args;
 use diffeo_ds::{DiffeoDs, JacobianMode, TerminationReason};
+use lasa_bench::plot::{self, FieldFigure, ProjectionFigure};
 use lasa_data::EndTolerance;
-use odemorph::demos::{Demonstrations, FileOptions, FrameChoice};
-use odemorph::pipeline::{self, Evaluation, TrainingSummary};
-use odemorph::plot::{self, FieldFigure, ProjectionFigure};
-use odemorph::progress::{self, Bar};
-use odemorph::settings::{Selection, TrainFlags, TrainSettings};
+use learn::demos::{Demonstrations, FileOptions, FrameChoice};
+use learn::pipeline::{self, Evaluation, TrainingSummary};
+use learn::progress::{self, Bar};
+use learn::settings::{AttemptSelection, TrainFlags, TrainSettings};
 
 /// Arguments of `odemorph train`.
 #[derive(Debug, Args)]
@@ -91,13 +91,13 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     };
     let demos = load_demonstrations(args.shape, &args.demos, &options)?;
     let dim = demos.set.dim;
-    if dim != 2 && settings.select_by == Selection::RolloutArea {
+    if dim != 2 && settings.select_by == AttemptSelection::RolloutArea {
         eprintln!(
             "note: select_by = \"rollout-area\" needs planar data; the attempts on these {dim}-D \
              demonstrations are compared by their rollouts' MSE (select_by = \"rollout\")"
         );
         settings = TrainSettings {
-            select_by: Selection::Rollout,
+            select_by: AttemptSelection::Rollout,
             ..settings
         };
     }
@@ -143,7 +143,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     eval.metrics.training = Some(TrainingSummary::from(&trained.report));
     write_outputs(&out, &trained.model.ds, &eval)?;
     let m = &eval.metrics;
-    println!(
+    outln!(
         "{label}: kept attempt {} (seed {}): {} iterations, loss {:.3e} -> {:.3e}; {:.1} s of training, {:.1} s wall",
         trained.report.attempt + 1,
         pipeline::attempt_seed(settings.seed, trained.report.attempt),
@@ -152,9 +152,9 @@ pub fn run(args: &TrainArgs) -> Result<()> {
         trained.report.final_train_loss,
         trained.report.seconds,
         wall,
-    );
-    println!("{}", summary_line(m));
-    println!("wrote {}", out.display());
+    )?;
+    outln!("{}", summary_line(m))?;
+    outln!("wrote {}", out.display())?;
     Ok(())
 }
 

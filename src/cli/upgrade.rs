@@ -23,10 +23,10 @@ pub fn run(args: &UpgradeArgs) -> Result<()> {
     let model = SavedModel::load_unverified_v1(&args.model)?;
     let out = args.out.as_ref().unwrap_or(&args.model);
     model.save(out)?;
-    println!(
+    outln!(
         "wrote {} (model file version {}, with checksum)",
         out.display(),
         diffeo_ds::MODEL_VERSION
-    );
+    )?;
     Ok(())
 }

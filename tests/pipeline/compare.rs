@@ -6,12 +6,12 @@ use std::collections::HashMap;
 
 use approx::assert_relative_eq;
 use baselines::{DmpConfig, MotionModel, SdsEfConfig};
-use lasa_data::Shape;
-use odemorph::compare::{
+use lasa_bench::compare::{
     BenchShape, CompareSettings, MethodKind, Preprocessing, Protocol, SdsEfRelease, load_trial,
     run_method, trial_key,
 };
-use odemorph::settings::{MonitorKind, Selection, TrainSettings};
+use lasa_data::Shape;
+use learn::settings::{AttemptSelection, MonitorKind, TrainSettings};
 
 use crate::{run, scratch};
 
@@ -272,7 +272,7 @@ fn every_method_is_bit_reproducible_for_a_seed() {
 
 #[test]
 fn the_release_variant_trains_on_every_sample_of_the_releases_own_preprocessing() {
-    use odemorph::compare::SdsEfRelease;
+    use lasa_bench::compare::SdsEfRelease;
     let release = SdsEfRelease::default();
     for shape in [Shape::Sshape, Shape::NShape] {
         // The release's pipeline leaves ≈ 235 samples per demonstration, fewer than the 250
@@ -564,7 +564,7 @@ fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
     let then = TrainSettings {
         threads: 1,
         attempts: 1,
-        select_by: Selection::Rollout,
+        select_by: AttemptSelection::Rollout,
         select_after: 0,
         trajectory_path_weight: 0.0,
         points_per_demo: 20,

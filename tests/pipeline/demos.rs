@@ -534,7 +534,7 @@ fn file_demonstrations_are_trimmed_of_start_transients() {
     }
     let p = dir.join("moving.csv");
     std::fs::write(&p, csv_text(&["x", "y"], &rows)).unwrap();
-    let demos = odemorph::demos::Demonstrations::from_files(&[p], &Default::default()).unwrap();
+    let demos = learn::demos::Demonstrations::from_files(&[p], &Default::default()).unwrap();
     assert!(
         demos.trimmed[0] >= 5 && demos.trimmed[0] < 10,
         "{:?}",
@@ -717,8 +717,8 @@ fn attempts_on_spatial_data_are_compared_by_rollout_error() {
 /// the saved normalisation for scoring.
 #[test]
 fn lasa_through_the_demonstration_path_is_the_shape_pipeline_bit_for_bit() {
-    use odemorph::demos::Demonstrations;
-    use odemorph::pipeline::{self, ShapeSet};
+    use learn::demos::Demonstrations;
+    use learn::pipeline::{self, ShapeSet};
     let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     for shape in [lasa_data::Shape::Sshape, lasa_data::Shape::WShape] {
         let old = ShapeSet::load(shape).unwrap();

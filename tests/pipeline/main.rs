@@ -5,6 +5,7 @@
 
 mod check;
 mod compare;
+mod configs;
 mod demos;
 mod errors;
 mod goal;

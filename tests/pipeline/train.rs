@@ -46,7 +46,7 @@ fn train_writes_every_file() {
         cfg.contains("iterations = 5") && cfg.contains("seed = 3"),
         "{cfg}"
     );
-    let again = odemorph::settings::TrainSettings::from_toml(&cfg).unwrap();
+    let again = learn::settings::TrainSettings::from_toml(&cfg).unwrap();
     assert_eq!((again.iterations, again.attempts), (5, 1));
     // No temporary files are left behind.
     for e in std::fs::read_dir(dir).unwrap() {
@@ -237,11 +237,11 @@ fn ctrl_c_stops_training_and_saves_the_best_model() {
 /// variations of them and returns the kept model's rollout MSE and area on the training
 /// demonstrations with the index of the kept attempt.
 fn quick_line_training() -> (
-    odemorph::settings::TrainSettings,
-    impl Fn(&odemorph::settings::TrainSettings) -> (f64, f64, usize),
+    learn::settings::TrainSettings,
+    impl Fn(&learn::settings::TrainSettings) -> (f64, f64, usize),
 ) {
-    use odemorph::pipeline::{ShapeSet, train_ds};
-    use odemorph::settings::TrainSettings;
+    use learn::pipeline::{ShapeSet, train_ds};
+    use learn::settings::TrainSettings;
     let set = ShapeSet::load(lasa_data::Shape::Line).unwrap();
     let quick = TrainSettings {
         layers: 1,
@@ -253,7 +253,7 @@ fn quick_line_training() -> (
         threads: 1,
         seed: 5,
         attempts: 1,
-        select_by: odemorph::settings::Selection::Rollout,
+        select_by: learn::settings::AttemptSelection::Rollout,
         ..TrainSettings::default()
     };
     let sets = set.training_sets(&quick).unwrap();
@@ -273,12 +273,12 @@ fn quick_line_training() -> (
 
 /// The scores of single runs from the seeds that attempts 0, 1, 2 of `quick` use.
 fn single_attempts(
-    quick: &odemorph::settings::TrainSettings,
-    scores: &impl Fn(&odemorph::settings::TrainSettings) -> (f64, f64, usize),
+    quick: &learn::settings::TrainSettings,
+    scores: &impl Fn(&learn::settings::TrainSettings) -> (f64, f64, usize),
 ) -> Vec<(f64, f64, usize)> {
     (0..3)
         .map(|r| {
-            scores(&odemorph::settings::TrainSettings {
+            scores(&learn::settings::TrainSettings {
                 seed: quick.seed + 1_000_003 * r,
                 ..quick.clone()
             })
@@ -294,7 +294,7 @@ fn argmin(values: impl Iterator<Item = f64>) -> usize {
 
 #[test]
 fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error() {
-    use odemorph::settings::TrainSettings;
+    use learn::settings::TrainSettings;
     let (quick, scores) = quick_line_training();
     let attempts = single_attempts(&quick, &scores);
     // A threshold nothing meets: every attempt counts as collapsed, so all three run.
@@ -323,12 +323,18 @@ fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error(
 
 #[test]
 fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
-    use odemorph::settings::{Selection, TrainSettings};
+    use learn::settings::{AttemptSelection, TrainSettings};
     let (quick, scores) = quick_line_training();
     let singles = single_attempts(&quick, &scores);
     for (select_by, best_at) in [
-        (Selection::Rollout, argmin(singles.iter().map(|a| a.0))),
-        (Selection::RolloutArea, argmin(singles.iter().map(|a| a.1))),
+        (
+            AttemptSelection::Rollout,
+            argmin(singles.iter().map(|a| a.0)),
+        ),
+        (
+            AttemptSelection::RolloutArea,
+            argmin(singles.iter().map(|a| a.1)),
+        ),
     ] {
         let kept = scores(&TrainSettings {
             attempts: 3,
@@ -348,7 +354,7 @@ fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
 
 #[test]
 fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits() {
-    use odemorph::settings::TrainSettings;
+    use learn::settings::TrainSettings;
     let (quick, scores) = quick_line_training();
     let mut winners = Vec::new();
     // Several base seeds, so that some run goes on with an attempt other than the first.
@@ -379,7 +385,7 @@ fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits
             let halved = scores(&TrainSettings {
                 attempts: 3,
                 select_after: 4,
-                select_by: odemorph::settings::Selection::RolloutArea,
+                select_by: learn::settings::AttemptSelection::RolloutArea,
                 threads,
                 ..full.clone()
             });
@@ -395,7 +401,7 @@ fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits
 
 #[test]
 fn attempts_side_by_side_keep_the_bits_of_one_thread() {
-    use odemorph::settings::TrainSettings;
+    use learn::settings::TrainSettings;
     let (quick, scores) = quick_line_training();
     // Three attempts (two side by side, then one), and two attempts followed by a restart.
     for (attempts, restarts, collapse_fraction) in [(3, 0, 1e12), (2, 1, 1e-12)] {
@@ -405,7 +411,7 @@ fn attempts_side_by_side_keep_the_bits_of_one_thread() {
                 restarts,
                 collapse_fraction,
                 threads,
-                select_by: odemorph::settings::Selection::RolloutArea,
+                select_by: learn::settings::AttemptSelection::RolloutArea,
                 ..quick.clone()
             })
         };
@@ -420,8 +426,8 @@ fn attempts_side_by_side_keep_the_bits_of_one_thread() {
 
 #[test]
 fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
-    use odemorph::pipeline::{ShapeSet, train_ds};
-    use odemorph::settings::TrainSettings;
+    use learn::pipeline::{ShapeSet, train_ds};
+    use learn::settings::TrainSettings;
     use std::ops::ControlFlow;
     let (quick, _) = quick_line_training();
     // Many more steps than a stop needs, so that attempt 1 stays far from finishing them even
@@ -465,7 +471,7 @@ fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
 
 #[test]
 fn attempts_side_by_side_inside_rayon_jobs_finish_with_the_same_bits() {
-    use odemorph::settings::TrainSettings;
+    use learn::settings::TrainSettings;
     use rayon::prelude::*;
     let (quick, scores) = quick_line_training();
     let side_by_side = TrainSettings {

@@ -31,7 +31,7 @@ impl SplitMix64 {
     /// Uniform in [−1, 1).
     ///
     /// ```
-    /// let mut r = odemorph::rng::SplitMix64::new(7);
+    /// let mut r = learn::rng::SplitMix64::new(7);
     /// let v: Vec<f64> = (0..1000).map(|_| r.symmetric()).collect();
     /// assert!(v.iter().all(|x| (-1.0..1.0).contains(x)));
     /// assert!(v.iter().any(|x| *x < -0.9) && v.iter().any(|x| *x > 0.9));

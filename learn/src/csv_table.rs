@@ -40,7 +40,7 @@ impl CsvTable {
     /// The table as CSV text, quoted where needed, one `\n`-terminated line per record.
     ///
     /// ```
-    /// let mut t = odemorph::csv_table::CsvTable::new(&["name", "setting"]);
+    /// let mut t = learn::csv_table::CsvTable::new(&["name", "setting"]);
     /// t.push(vec!["dopri5".into(), "rtol 1e-6, atol 1e-8".into()]);
     /// assert_eq!(t.to_text().unwrap(), "name,setting\ndopri5,\"rtol 1e-6, atol 1e-8\"\n");
     /// ```

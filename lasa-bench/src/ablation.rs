@@ -16,8 +16,8 @@ use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, SavedModel};
 use serde::Serialize;
 
-use crate::csv_table::CsvTable;
-use crate::rng::{GOLDEN, SplitMix64};
+use learn::csv_table::CsvTable;
+use learn::rng::{GOLDEN, SplitMix64};
 
 /// `n` query points uniform in [−0.5, 0.5)², row-major, from a SplitMix64 stream of `seed`.
 pub fn query_points(n: usize, seed: u64) -> Vec<f64> {

@@ -8,11 +8,11 @@
 //! one) reads and writes its canonical name through [`by_name`].
 //!
 //! ```
-//! use odemorph::compare::MethodKind;
-//! use odemorph::names;
-//! assert_eq!(names::parse::<MethodKind>(" SDSEF"), Ok(MethodKind::SdsEf));
-//! let err = names::parse::<MethodKind>("gmr").unwrap_err();
-//! assert_eq!(err.to_string(), "unknown method `gmr`; valid: ode, sdsef-release, sdsef, dmp");
+//! use learn::names;
+//! use learn::settings::MonitorKind;
+//! assert_eq!(names::parse::<MonitorKind>(" Rollout-AREA"), Ok(MonitorKind::RolloutArea));
+//! let err = names::parse::<MonitorKind>("dtw").unwrap_err();
+//! assert_eq!(err.to_string(), "unknown monitor `dtw`; valid: rollout, rollout-area, solution, loss");
 //! ```
 
 use std::ffi::OsStr;

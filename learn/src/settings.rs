@@ -86,14 +86,14 @@ impl Named for MonitorKind {
 
 /// How the attempts of a run are compared (`select_by`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum Selection {
+pub enum AttemptSelection {
     /// The MSE of Euler rollouts from the training demonstrations' starts.
     Rollout,
     /// The swept error area of the same rollouts (2-D).
     RolloutArea,
 }
 
-impl Named for Selection {
+impl Named for AttemptSelection {
     const KIND: &'static str = "select_by";
 }
 
@@ -236,7 +236,7 @@ pub struct TrainSettings {
         default = "select_by_rollout",
         skip_serializing_if = "is_rollout"
     )]
-    pub select_by: Selection,
+    pub select_by: AttemptSelection,
     /// Successive halving over the attempts: every attempt trains this many Adam steps, and
     /// only the one that then scores best by `select_by` (by its best parameters so far)
     /// trains the rest of `iterations`; the kept model is the one a run of that attempt's seed
@@ -281,13 +281,13 @@ fn one_attempt() -> usize {
     1
 }
 
-fn is_rollout(selection: &Selection) -> bool {
-    *selection == Selection::Rollout
+fn is_rollout(selection: &AttemptSelection) -> bool {
+    *selection == AttemptSelection::Rollout
 }
 
 /// `select_by` of a file without the key.
-fn select_by_rollout() -> Selection {
-    Selection::Rollout
+fn select_by_rollout() -> AttemptSelection {
+    AttemptSelection::Rollout
 }
 
 fn is_default_speed_width(n: &usize) -> bool {
@@ -328,7 +328,7 @@ impl Default for TrainSettings {
             restarts: 0,
             collapse_fraction: 0.1,
             attempts: 3,
-            select_by: Selection::RolloutArea,
+            select_by: AttemptSelection::RolloutArea,
             select_after: 0,
             speed_layers: 0,
             speed_width: DEFAULT_SPEED_WIDTH,
@@ -428,8 +428,8 @@ pub struct TrainFlags {
     #[arg(long)]
     pub attempts: Option<usize>,
     /// How attempts are compared: `rollout` (MSE) or `rollout-area` (swept error area).
-    #[arg(long, value_parser = NameParser::<Selection>::new())]
-    pub select_by: Option<Selection>,
+    #[arg(long, value_parser = NameParser::<AttemptSelection>::new())]
+    pub select_by: Option<AttemptSelection>,
     /// Adam steps every attempt trains before only the best goes on (0 = all train fully).
     #[arg(long)]
     pub select_after: Option<usize>,
@@ -898,10 +898,13 @@ mod tests {
             .map(|l| format!("{l}\n"))
             .collect();
         let old = TrainSettings::from_toml(&earlier).unwrap();
-        assert_eq!((old.attempts, old.select_by), (1, Selection::Rollout));
+        assert_eq!(
+            (old.attempts, old.select_by),
+            (1, AttemptSelection::Rollout)
+        );
         let single = TrainSettings {
             attempts: 1,
-            select_by: Selection::Rollout,
+            select_by: AttemptSelection::Rollout,
             ..default
         };
         assert_eq!(toml::to_string(&single).unwrap(), earlier);
@@ -922,7 +925,10 @@ mod tests {
             "rollout-area",
         ])
         .unwrap();
-        assert_eq!((s.attempts, s.select_by), (2, Selection::RolloutArea));
+        assert_eq!(
+            (s.attempts, s.select_by),
+            (2, AttemptSelection::RolloutArea)
+        );
         let c = s.train_config();
         let t = c.trajectory.unwrap();
         assert_eq!((t.window, t.path_weight), (5, 0.5));
@@ -950,44 +956,6 @@ mod tests {
             &["--select-by", "loss"],
         ] {
             assert!(flags(bad).is_err(), "{bad:?}");
-        }
-    }
-
-    /// Every `config.toml` under `results/` reads and saves again as the text it holds after
-    /// `lasa-bench`'s header comments. A file saved before the trajectory term's path part had
-    /// a key gains that one line (the default it reads as), and reads back as the same settings.
-    #[test]
-    fn the_configs_saved_in_results_read_and_save_as_they_are() {
-        let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("results");
-        let mut files: Vec<_> = std::fs::read_dir(&results)
-            .unwrap()
-            .map(|e| e.unwrap().path().join("config.toml"))
-            .filter(|p| p.is_file())
-            .collect();
-        files.sort();
-        assert!(files.len() >= 8, "{files:?}");
-        // The lines of `text` without comments (and without a line starting with `skip`).
-        let lines = |text: &str, skip: Option<&str>| -> String {
-            text.lines()
-                .filter(|l| !l.starts_with('#') && skip.is_none_or(|k| !l.starts_with(k)))
-                .map(|l| format!("{l}\n"))
-                .collect()
-        };
-        for path in &files {
-            let text = std::fs::read_to_string(path).unwrap();
-            let s = TrainSettings::from_file(path).unwrap();
-            let saved = s.to_toml();
-            let path = path.display();
-            if text.contains("\ntrajectory_path_weight = ") {
-                assert_eq!(saved, lines(&text, None), "{path}");
-            } else {
-                assert_eq!(
-                    lines(&saved, Some("trajectory_path_weight = ")),
-                    lines(&text, None),
-                    "{path}"
-                );
-                assert_eq!(TrainSettings::from_toml(&saved).unwrap(), s, "{path}");
-            }
         }
     }
 
@@ -1022,7 +990,9 @@ mod tests {
         every_name_saves_as_read("sampling", Sampling::value_variants(), |s| &s.sampling);
         every_name_saves_as_read("schedule", Schedule::value_variants(), |s| &s.schedule);
         every_name_saves_as_read("monitor", MonitorKind::value_variants(), |s| &s.monitor);
-        every_name_saves_as_read("select_by", Selection::value_variants(), |s| &s.select_by);
+        every_name_saves_as_read("select_by", AttemptSelection::value_variants(), |s| {
+            &s.select_by
+        });
     }
 
     /// The aliases and spellings the flags take read from the file (and from the Python
@@ -1070,7 +1040,7 @@ mod tests {
             (s.monitor, s.select_by, s.method, s.activation),
             (
                 MonitorKind::Rollout,
-                Selection::Rollout,
+                AttemptSelection::Rollout,
                 Method::Rk4,
                 Activation::Swish
             )

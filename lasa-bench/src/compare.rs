@@ -22,9 +22,9 @@ use diffeo_ds::TerminationReason;
 use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
-use crate::names::Named;
-use crate::pipeline::{self, DemoMetrics};
-use crate::settings::TrainSettings;
+use learn::names::Named;
+use learn::pipeline::{self, DemoMetrics};
+use learn::settings::TrainSettings;
 
 /// A method of the comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -176,7 +176,7 @@ impl Named for Protocol {
 /// How the raw LASA demonstrations become model data.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Preprocessing {
-    /// The project's preprocessing ([`crate::pipeline::load_project_data`]): the file's samples
+    /// The project's preprocessing ([`learn::pipeline::load_project_data`]): the file's samples
     /// and velocities without the start transients of the recordings that begin mid-motion,
     /// target at the origin, one scale for both axes (data in [−0.5, 0.5]²).
     Project,
@@ -245,7 +245,7 @@ impl BenchShape {
     pub fn load(shape: Shape, preprocessing: Preprocessing) -> Result<Self> {
         match preprocessing {
             Preprocessing::Project => {
-                let normalized = crate::pipeline::load_project_data(shape)?;
+                let normalized = learn::pipeline::load_project_data(shape)?;
                 Ok(Self {
                     shape,
                     data: normalized.data,
@@ -304,6 +304,33 @@ fn official(raw: &ShapeData) -> Result<BenchShape> {
 /// Row-major 2-D samples as points.
 fn pairs(flat: &[f64]) -> Vec<[f64; 2]> {
     flat.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+}
+
+/// One job: one method trained on one shape under one protocol with one seed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Job {
+    /// Its protocol.
+    pub protocol: Protocol,
+    /// Its method.
+    pub method: MethodKind,
+    /// Its shape.
+    pub shape: Shape,
+    /// Its seed.
+    pub seed: u64,
+}
+
+impl Job {
+    /// The job's name, which is also its trial file's stem:
+    /// `reproduction-ode-Sshape-seed0`.
+    pub fn name(&self) -> String {
+        format!(
+            "{}-{}-{}-seed{}",
+            self.protocol.name(),
+            self.method.name(),
+            self.shape.name(),
+            self.seed
+        )
+    }
 }
 
 /// The settings of every method.

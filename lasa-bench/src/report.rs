@@ -6,11 +6,11 @@ use std::fmt::Write as _;
 
 use lasa_data::Shape;
 
-use crate::compare::{MethodKind, Preprocessing, Protocol, Trial};
-use crate::csv_table::CsvTable;
-use crate::pipeline::DemoMetrics;
+use crate::compare::{Job, MethodKind, Preprocessing, Protocol, Trial};
 use crate::plot::{BoxChart, BoxFigure, BoxGroup};
 use crate::stats::{mean_std, quartiles};
+use learn::csv_table::CsvTable;
+use learn::pipeline::DemoMetrics;
 
 /// Reads one metric out of [`DemoMetrics`].
 pub type Metric = fn(&DemoMetrics) -> f64;
@@ -208,23 +208,10 @@ pub fn protocol_table(
     md
 }
 
-/// A job of a report-only run that has no saved trial.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct MissingJob {
-    /// Its protocol.
-    pub protocol: Protocol,
-    /// Its method.
-    pub method: MethodKind,
-    /// Its shape.
-    pub shape: Shape,
-    /// Its seed.
-    pub seed: u64,
-}
-
 /// The missing jobs grouped by protocol, method and seed, in order of first appearance:
 /// `reproduction SDS-EF (shortened) seed 1: all 30 shapes; generalisation … seed 0: BendedLine`
 /// (`shapes` is the number of shapes the run asked for).
-fn missing_summary(missing: &[MissingJob], shapes: usize) -> String {
+fn missing_summary(missing: &[Job], shapes: usize) -> String {
     let mut groups: Vec<((Protocol, MethodKind, u64), Vec<Shape>)> = Vec::new();
     for m in missing {
         let key = (m.protocol, m.method, m.seed);
@@ -258,7 +245,7 @@ fn missing_summary(missing: &[MissingJob], shapes: usize) -> String {
 pub fn closing_notes(
     trials: &[Trial],
     failures: &[String],
-    missing: &[MissingJob],
+    missing: &[Job],
     shapes: usize,
     wall: Option<f64>,
 ) -> String {
@@ -387,7 +374,7 @@ mod tests {
 
     #[test]
     fn missing_jobs_are_grouped_by_protocol_method_and_seed() {
-        let job = |protocol, method, shape, seed| MissingJob {
+        let job = |protocol, method, shape, seed| Job {
             protocol,
             method,
             shape,

@@ -1,0 +1,255 @@
+//! A sweep: every job of shapes × protocols × seeds × methods, each trained once and saved as
+//! one trial file, and the report over the trials. `odemorph lasa-bench` runs the jobs on one
+//! machine; anything else that schedules them (a cluster) calls the same [`Sweep::run_job`]
+//! per job and [`Sweep::write_report`] once, and gets the same files.
+//!
+//! Layout of the output directory: `config.toml` (every setting), `trials/<job>.json` (one per
+//! job, written atomically, keyed by the settings that change its bits), `rollouts/<protocol>/
+//! <shape>-<method>-seed<s>.csv`, and the report: `table.md`, `per_demo.csv`, `trials.json` and
+//! one box plot per protocol.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result, bail};
+use diffeo_ds::write_atomically;
+use lasa_data::Shape;
+use learn::pipeline;
+
+use crate::compare::{
+    self, BenchShape, CompareSettings, Job, MethodKind, Preprocessing, Protocol, Trial,
+};
+use crate::{plot, report};
+
+/// What every job of a sweep shares: the methods, protocols, shapes and seeds it runs, their
+/// settings, and where the results go.
+#[derive(Debug, Clone)]
+pub struct Sweep {
+    /// The output directory.
+    pub out: PathBuf,
+    /// The methods, in [`MethodKind::ALL`]'s order.
+    pub methods: Vec<MethodKind>,
+    /// The protocols, in [`Protocol::ALL`]'s order.
+    pub protocols: Vec<Protocol>,
+    /// The shapes.
+    pub shapes: Vec<Shape>,
+    /// Seeds per shape: `settings.ode.seed`, … + `trials` − 1.
+    pub trials: usize,
+    /// The data every method trains on.
+    pub preprocessing: Preprocessing,
+    /// Every method's settings.
+    pub settings: CompareSettings,
+    /// Other output directories whose trials with the same key are reused, read-only.
+    pub reuse_from: Vec<PathBuf>,
+}
+
+impl Sweep {
+    /// The sweep of these methods and protocols (each kept once, in its canonical order) on
+    /// `shapes`, with `trials` seeds per shape.
+    ///
+    /// # Errors
+    /// No seeds, no shapes, no methods or no protocols; invalid ODE settings.
+    pub fn new(
+        out: PathBuf,
+        methods: &[MethodKind],
+        protocols: &[Protocol],
+        shapes: Vec<Shape>,
+        trials: usize,
+        preprocessing: Preprocessing,
+        settings: CompareSettings,
+    ) -> Result<Self> {
+        if trials == 0 {
+            bail!("--trials must be at least 1");
+        }
+        let methods = in_order(methods, &MethodKind::ALL);
+        let protocols = in_order(protocols, &Protocol::ALL);
+        if methods.is_empty() || protocols.is_empty() || shapes.is_empty() {
+            bail!("a sweep needs at least one method, one protocol and one shape");
+        }
+        settings.ode.validate()?;
+        Ok(Self {
+            out,
+            methods,
+            protocols,
+            shapes,
+            trials,
+            preprocessing,
+            settings,
+            reuse_from: Vec::new(),
+        })
+    }
+
+    /// Every job, protocol by protocol, then shape, seed and method.
+    pub fn jobs(&self) -> Vec<Job> {
+        let mut jobs = Vec::new();
+        for &protocol in &self.protocols {
+            for &shape in &self.shapes {
+                for t in 0..self.trials as u64 {
+                    for &method in &self.methods {
+                        let seed = self.settings.ode.seed + t;
+                        jobs.push(Job {
+                            protocol,
+                            method,
+                            shape,
+                            seed,
+                        });
+                    }
+                }
+            }
+        }
+        jobs
+    }
+
+    /// Writes `config.toml` (every setting, the ODE method's as the TOML `train --config`
+    /// reads) and creates `trials/`.
+    ///
+    /// # Errors
+    /// A directory or file that cannot be written.
+    pub fn write_config(&self) -> Result<()> {
+        let names = |items: Vec<&str>| items.join(",");
+        let s = &self.settings;
+        let config = format!(
+            "# lasa-bench: methods {}, protocols {}, preprocessing {}, {} trial(s) from seed {}\n\
+             # SDS-EF: {:?}\n# DMP: {:?}\n# ODE method:\n{}",
+            names(self.methods.iter().map(|m| m.name()).collect()),
+            names(self.protocols.iter().map(|p| p.name()).collect()),
+            self.preprocessing.name(),
+            self.trials,
+            s.ode.seed,
+            s.sdsef,
+            s.dmp,
+            s.ode.to_toml()
+        );
+        std::fs::create_dir_all(self.trial_dir())
+            .with_context(|| format!("cannot create {}", self.trial_dir().display()))?;
+        write_atomically(&self.out.join("config.toml"), config.as_bytes())?;
+        Ok(())
+    }
+
+    /// The directory of the trial files.
+    pub fn trial_dir(&self) -> PathBuf {
+        self.out.join("trials")
+    }
+
+    /// The job's trial file in this sweep's output directory.
+    pub fn trial_path(&self, job: &Job) -> PathBuf {
+        self.trial_dir().join(format!("{}.json", job.name()))
+    }
+
+    /// The key a trial of `job` must carry to be reused: every setting of its method that
+    /// changes its bits.
+    pub fn trial_key(&self, job: &Job) -> String {
+        compare::trial_key(job.method, &self.settings, self.preprocessing)
+    }
+
+    /// The job's saved trial with this sweep's key, from the output directory or else from the
+    /// [`reuse_from`](Self::reuse_from) directories; none if no file holds one.
+    pub fn saved(&self, job: &Job) -> Option<Trial> {
+        let key = self.trial_key(job);
+        let file = format!("{}.json", job.name());
+        std::iter::once(self.trial_path(job))
+            .chain(self.reuse_from.iter().map(|d| d.join("trials").join(&file)))
+            .find_map(|path| compare::load_trial(&path, &key))
+    }
+
+    /// Trains and scores `job` on `bench` (its shape, loaded with this sweep's
+    /// [`preprocessing`](Self::preprocessing)), then writes its rollouts and its trial file, the trial last and
+    /// atomically: a job stopped before the end leaves no trial. `stop` is polled between
+    /// training steps; true stops the job with an error.
+    ///
+    /// # Errors
+    /// The job's own failure (invalid data, divergent training, a stop), named by the job; a
+    /// file that cannot be written.
+    pub fn run_job(
+        &self,
+        job: &Job,
+        bench: &BenchShape,
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Trial> {
+        if bench.shape != job.shape {
+            bail!("{}: the data given is {}'s", job.name(), bench.shape);
+        }
+        let run = compare::run_method(
+            bench,
+            job.method,
+            job.protocol,
+            job.seed,
+            &self.settings,
+            stop,
+        )
+        .with_context(|| job.name())?;
+        let trial = Trial {
+            protocol: job.protocol,
+            method: job.method,
+            shape: job.shape.name().into(),
+            seed: job.seed,
+            key: self.trial_key(job),
+            run,
+        };
+        let dir = self.out.join("rollouts").join(job.protocol.name());
+        std::fs::create_dir_all(&dir)?;
+        let eval = job.protocol.split(&bench.data)?.1;
+        let demos: Vec<Vec<[f64; 2]>> = eval.demos.iter().map(|d| d.pos.clone()).collect();
+        pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros).write(
+            &dir.join(format!(
+                "{}-{}-seed{}.csv",
+                trial.shape,
+                job.method.name(),
+                job.seed
+            )),
+        )?;
+        write_atomically(
+            &self.trial_path(job),
+            serde_json::to_string_pretty(&trial)?.as_bytes(),
+        )?;
+        Ok(trial)
+    }
+
+    /// Writes the report over `trials` (in [`jobs`](Self::jobs)' order): `table.md` with one
+    /// table per protocol and the notes (the `failures`, the jobs `not_run`, the `wall` time),
+    /// a box plot per protocol, `per_demo.csv` and `trials.json`. Returns the Markdown.
+    ///
+    /// # Errors
+    /// A file that cannot be written.
+    pub fn write_report(
+        &self,
+        trials: &[Trial],
+        failures: &[String],
+        not_run: &[Job],
+        wall: Option<f64>,
+    ) -> Result<String> {
+        let out = &self.out;
+        let mut md = report::introduction(self.preprocessing, self.trials, self.settings.ode.seed);
+        for &protocol in &self.protocols {
+            md.push_str(&report::protocol_table(
+                protocol,
+                &self.shapes,
+                &self.methods,
+                trials,
+            ));
+            plot::write_figure(
+                &out.join(format!("boxplot-{}", protocol.name())),
+                (900, 900),
+                &report::box_figure(protocol, &self.methods, trials),
+            )?;
+        }
+        md.push_str(&report::closing_notes(
+            trials,
+            failures,
+            not_run,
+            self.shapes.len(),
+            wall,
+        ));
+        report::per_demo_csv(trials).write(&out.join("per_demo.csv"))?;
+        write_atomically(&out.join("table.md"), md.as_bytes())?;
+        write_atomically(
+            &out.join("trials.json"),
+            serde_json::to_string_pretty(trials)?.as_bytes(),
+        )?;
+        Ok(md)
+    }
+}
+
+/// The items of `given` in the order of `all`, without repeats.
+fn in_order<T: Copy + PartialEq>(given: &[T], all: &[T]) -> Vec<T> {
+    all.iter().copied().filter(|t| given.contains(t)).collect()
+}

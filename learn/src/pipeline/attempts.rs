@@ -1,0 +1,351 @@
+//! The training policy: attempts from derived seeds, restarts after a collapse, selection
+//! among attempts (all trained, or successive halving) and the collapse check.
+
+use std::ops::ControlFlow;
+use std::sync::{Mutex, PoisonError};
+
+use anyhow::{Context, Result, bail};
+use diffeo_ds::{DiffeoDs, DsError, Progress, TerminationReason, TrainReport, TrainingData};
+use rayon::prelude::*;
+
+use super::data::TrainingSets;
+use crate::settings::{AttemptSelection, TrainSettings};
+
+/// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`: each of
+/// `settings.attempts` seeds (then restarts on collapse), keeping the attempt that scores best
+/// by `settings.select_by`. The report is the kept attempt's (`attempt` is its index), except
+/// `seconds`, which sums every attempt's training time.
+///
+/// With `settings.select_after` = P between 0 and `iterations` (successive halving), every
+/// attempt trains its first P steps, they are compared at that point (each by its best
+/// parameters so far), and only the best goes on to `iterations`: the kept model is then the
+/// one a single run of that attempt's seed gives, bit for bit. With P = 0 every attempt trains
+/// all its steps before they are compared.
+///
+/// With more than one attempt and more than one thread, attempts run side by side, up to
+/// `settings.threads` at a time, each on one thread (the one that goes on, and restarts, also
+/// on one thread): the result is then the same, bit for bit, whatever `settings.threads` is,
+/// and equal to a run with `threads = 1`. The observer gets the attempt's index (0 = the first)
+/// with each step's progress; once it returns `Break`, every attempt stops after its current
+/// step.
+///
+/// # Errors
+/// Invalid settings, a target of the wrong dimension, divergence.
+pub fn train_ds(
+    sets: &TrainingSets,
+    target: &[f64],
+    settings: &TrainSettings,
+    observer: impl FnMut(usize, &Progress) -> ControlFlow<()> + Send,
+) -> Result<(DiffeoDs, TrainReport)> {
+    settings.validate()?;
+    let d = target.len();
+    if sets.data.dim() != d {
+        bail!(
+            "the target has dimension {d} but the demonstrations have dimension {}",
+            sets.data.dim()
+        );
+    }
+    let demos = sets.monitor.as_ref().unwrap_or(&sets.data);
+    let spread = spread_about(demos, target);
+    let selection = settings.select_by;
+    if selection == AttemptSelection::RolloutArea && d != 2 {
+        bail!("select_by = \"rollout-area\" needs 2-D demonstrations, got {d}-D");
+    }
+    let side_by_side = attempts_side_by_side(settings);
+    let threads_per_attempt = if side_by_side > 1 {
+        1
+    } else {
+        settings.threads
+    };
+    let observer = SharedObserver::new(observer);
+    let start = |attempt: usize| -> Result<AttemptRun<'_>> {
+        // An attempt changes the initialisation and the minibatch draws, nothing else.
+        let attempt_settings = TrainSettings {
+            seed: attempt_seed(settings.seed, attempt),
+            threads: threads_per_attempt,
+            ..settings.clone()
+        };
+        let ds = attempt_settings.build_ds(target)?;
+        let config = attempt_settings.train_config();
+        let session = diffeo_ds::Session::new(ds, &sets.data, sets.monitor.as_ref(), &config)
+            .context("training")?;
+        Ok(AttemptRun { attempt, session })
+    };
+    let score = |ds: &DiffeoDs| attempt_scores(ds, demos, selection, settings.attempts);
+    // Trains an attempt's steps up to `steps`.
+    let advance = |run: &mut AttemptRun<'_>, steps: usize| -> Result<()> {
+        let attempt = run.attempt;
+        run.session
+            .run_until(steps, |p| observer.observe(attempt, p))
+            .context("training")
+    };
+    let finish = |run: AttemptRun<'_>| -> Result<Attempt> {
+        let (ds, mut report) = run.session.finish().context("training")?;
+        report.attempt = run.attempt;
+        let scores = score(&ds)?;
+        Ok(Attempt { ds, report, scores })
+    };
+    let full = |attempt: usize| -> Result<Attempt> {
+        let mut run = start(attempt)?;
+        advance(&mut run, settings.iterations)?;
+        finish(run)
+    };
+
+    let mut kept = Kept {
+        best: None,
+        any_sound: false,
+        seconds: 0.0,
+        stop: false,
+        sound_below: settings.collapse_fraction * spread,
+    };
+    let prefix = settings.select_after;
+    let mut next = settings.attempts;
+    if settings.attempts > 1 && prefix > 0 && prefix < settings.iterations {
+        // Successive halving: every attempt trains the prefix, the best goes on alone.
+        let mut runs: Vec<(AttemptRun<'_>, f64)> = Vec::new();
+        for wave in (0..settings.attempts).step_by(side_by_side) {
+            if observer.stopped() {
+                break;
+            }
+            let end = (wave + side_by_side).min(settings.attempts);
+            let scored = run_side_by_side(wave..end, &|attempt| {
+                let mut run = start(attempt)?;
+                advance(&mut run, prefix)?;
+                let scores = run.session.with_best(score).context("training")??;
+                let (_, score) = scores.expect("several attempts have rollouts to compare");
+                Ok((run, score))
+            });
+            for outcome in scored {
+                runs.push(outcome?);
+            }
+        }
+        let winner = (0..runs.len())
+            .min_by(|&a, &b| runs[a].1.total_cmp(&runs[b].1))
+            .expect("at least two attempts");
+        let (mut going_on, _) = runs.swap_remove(winner);
+        for (run, _) in runs {
+            // The others end at the prefix: only their time counts.
+            kept.seconds += run.session.finish().context("training")?.1.seconds;
+        }
+        if !observer.stopped() {
+            advance(&mut going_on, settings.iterations)?;
+        }
+        kept.keep(finish(going_on)?);
+    } else {
+        next = 0;
+    }
+    'waves: while next < settings.attempts + settings.restarts {
+        if kept.stop || (kept.any_sound && next >= settings.attempts) {
+            break;
+        }
+        let end = if next < settings.attempts {
+            (next + side_by_side).min(settings.attempts)
+        } else {
+            next + 1
+        };
+        for outcome in run_side_by_side(next..end, &full) {
+            if !kept.keep(outcome?) {
+                break 'waves;
+            }
+        }
+        next = end;
+    }
+    let (ds, mut report, _) = kept.best.expect("at least one attempt ran");
+    report.seconds = kept.seconds;
+    Ok((ds, report))
+}
+
+/// The best attempt of a run so far, and what decides whether more are trained.
+struct Kept {
+    best: Option<(DiffeoDs, TrainReport, f64)>,
+    /// Whether an attempt fitted its demonstrations (no restart is needed).
+    any_sound: bool,
+    /// Training seconds of every attempt so far.
+    seconds: f64,
+    /// Whether training was interrupted.
+    stop: bool,
+    /// The rollout error below which an attempt is sound.
+    sound_below: f64,
+}
+
+impl Kept {
+    /// Folds a finished attempt in; false when the data have no rollouts to compare by (it is
+    /// then the only attempt, and kept).
+    fn keep(&mut self, outcome: Attempt) -> bool {
+        let Attempt { ds, report, scores } = outcome;
+        self.seconds += report.seconds;
+        self.stop |= report.termination == TerminationReason::Interrupted;
+        let Some((error, score)) = scores else {
+            self.best = Some((ds, report, f64::NAN));
+            return false;
+        };
+        if self.best.as_ref().is_none_or(|(_, _, s)| score < *s) {
+            self.best = Some((ds, report, score));
+        }
+        self.any_sound |= error <= self.sound_below;
+        true
+    }
+}
+
+/// An attempt in training.
+struct AttemptRun<'a> {
+    attempt: usize,
+    session: diffeo_ds::Session<'a, DiffeoDs>,
+}
+
+/// An attempt's rollout error and its score by `selection` (infinite for a rollout that left
+/// the finite numbers), or none when the data have no rollouts and the run has one attempt.
+///
+/// # Errors
+/// Several `attempts` on data without rollouts; a failed swept-area computation.
+fn attempt_scores(
+    ds: &DiffeoDs,
+    demos: &TrainingData,
+    selection: AttemptSelection,
+    attempts: usize,
+) -> Result<Option<(f64, f64)>> {
+    let scores = match selection {
+        AttemptSelection::RolloutArea => diffeo_ds::rollout_error_and_area(ds, demos),
+        AttemptSelection::Rollout => diffeo_ds::rollout_error(ds, demos).map(|e| (e, e)),
+    };
+    let (error, score) = match scores {
+        Ok((e, s)) if e.is_finite() => (e, s),
+        // Without sampling intervals there is no rollout to judge a collapse by.
+        Err(DsError::InvalidConfig(_)) if attempts == 1 => return Ok(None),
+        Err(DsError::InvalidConfig(e)) => {
+            bail!("attempts = {attempts} needs rollouts to compare: {e}")
+        }
+        // A rollout that left the finite numbers: the worst attempt, never the kept one.
+        Ok(_) | Err(_) => (f64::INFINITY, f64::INFINITY),
+    };
+    // A non-finite score (NaN included) ranks last.
+    let score = if score.is_finite() {
+        score
+    } else {
+        f64::INFINITY
+    };
+    Ok(Some((error, score)))
+}
+
+/// How many attempts of a run train at the same time: `threads` of them (at most `attempts`)
+/// when a run has more than one attempt, else one (which then uses every thread itself).
+fn attempts_side_by_side(settings: &TrainSettings) -> usize {
+    if settings.attempts > 1 {
+        settings.threads.clamp(1, settings.attempts)
+    } else {
+        1
+    }
+}
+
+/// One trained attempt with its rollout error and its score by `select_by` (infinite for a
+/// rollout that left the finite numbers); no scores when the data have no rollouts.
+struct Attempt {
+    ds: DiffeoDs,
+    report: TrainReport,
+    scores: Option<(f64, f64)>,
+}
+
+/// An observer that attempts training side by side share: one call at a time, and once it has
+/// asked to stop, every later call stops without asking it again.
+struct SharedObserver<O> {
+    inner: Mutex<(O, bool)>,
+}
+
+impl<O: FnMut(usize, &Progress) -> ControlFlow<()>> SharedObserver<O> {
+    fn new(observer: O) -> Self {
+        Self {
+            inner: Mutex::new((observer, false)),
+        }
+    }
+
+    fn observe(&self, attempt: usize, p: &Progress) -> ControlFlow<()> {
+        let mut guard = self.inner.lock().unwrap_or_else(PoisonError::into_inner);
+        let (observer, stopped) = &mut *guard;
+        if *stopped {
+            return ControlFlow::Break(());
+        }
+        let flow = observer(attempt, p);
+        *stopped = flow.is_break();
+        flow
+    }
+
+    /// Whether the observer has asked to stop.
+    fn stopped(&self) -> bool {
+        self.inner.lock().unwrap_or_else(PoisonError::into_inner).1
+    }
+}
+
+/// Stack of a thread that trains an attempt (the calling thread's own is the platform's).
+const ATTEMPT_STACK_BYTES: usize = 64 << 20;
+
+/// Runs `run` for every index of `attempts` at once; the outcomes in index order.
+///
+/// On one of rayon's workers (a `lasa-bench` job, say) the attempts are rayon tasks, so that
+/// a worker waiting for them keeps taking work (threads of their own would need workers for
+/// their batch queries while every worker waits). Elsewhere the first runs on the calling
+/// thread (so that an observer that must run there, Python's signal check, still sees steps)
+/// and the others on threads of their own.
+fn run_side_by_side<T: Send>(
+    attempts: std::ops::Range<usize>,
+    run: &(impl Fn(usize) -> Result<T> + Sync),
+) -> Vec<Result<T>> {
+    if rayon::current_thread_index().is_some() {
+        return attempts.into_par_iter().map(run).collect();
+    }
+    let first = attempts.start;
+    std::thread::scope(|scope| {
+        let others: Vec<_> = (first + 1..attempts.end)
+            .map(|attempt| {
+                std::thread::Builder::new()
+                    .stack_size(ATTEMPT_STACK_BYTES)
+                    .spawn_scoped(scope, move || run(attempt))
+            })
+            .collect();
+        let mut out = vec![run(first)];
+        for handle in others {
+            out.push(match handle {
+                Ok(h) => h
+                    .join()
+                    .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
+                Err(e) => Err(anyhow::Error::new(e).context("could not start an attempt's thread")),
+            });
+        }
+        out
+    })
+}
+
+/// Seeds of successive attempts differ by this much (far from the seeds a user steps through).
+const ATTEMPT_SEED_STRIDE: u64 = 1_000_003;
+
+/// The seed of attempt `attempt` (0 = the first) of a run from `seed`: `seed + attempt ·
+/// 1000003`, wrapping.
+///
+/// ```
+/// assert_eq!(learn::pipeline::attempt_seed(5, 2), 2_000_011);
+/// ```
+pub fn attempt_seed(seed: u64, attempt: usize) -> u64 {
+    seed.wrapping_add(ATTEMPT_SEED_STRIDE.wrapping_mul(attempt as u64))
+}
+
+/// The mean over demonstrations of the mean squared distance of their samples from `target`:
+/// the rollout error of a model that never leaves the target.
+fn spread_about(data: &TrainingData, target: &[f64]) -> f64 {
+    let d = target.len();
+    let per_demo: Vec<f64> = data
+        .demos()
+        .iter()
+        .map(|span| {
+            let rows = data.demo_positions(span).chunks_exact(d);
+            let sq: f64 = rows
+                .map(|x| {
+                    x.iter()
+                        .zip(target)
+                        .map(|(a, b)| (a - b) * (a - b))
+                        .sum::<f64>()
+                })
+                .sum();
+            sq / span.len as f64
+        })
+        .collect();
+    per_demo.iter().sum::<f64>() / per_demo.len().max(1) as f64
+}
