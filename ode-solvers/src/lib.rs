@@ -15,4 +15,5 @@ pub use options::{AdaptiveOptions, Controller, FixedSteps, Stats, StepGrid};
 pub use slice::{AdaptiveSolver, FixedStepper};
 pub use solve::{Solution, Trajectory, rk_step, solve_adaptive, solve_adaptive_at, solve_fixed};
 pub use state::{ErrorNorm, State, VectorSpace};
-pub use tableau::{Interpolant, Method, TABLEAU_TOLERANCE, Tableau, TableauError, UnknownMethod};
+pub use tableau::method::{Method, UnknownMethod};
+pub use tableau::{Interpolant, TABLEAU_TOLERANCE, Tableau, TableauError};

@@ -205,6 +205,21 @@ pub(crate) fn check_span(t0: f64, t1: f64) -> Result<(), SolveError> {
     }
 }
 
+/// Checks that output times are finite, ordered in the direction of integration and in the span.
+pub(crate) fn check_t_eval(t0: f64, t1: f64, t_eval: &[f64]) -> Result<(), SolveError> {
+    let dir = if t1 >= t0 { 1.0 } else { -1.0 };
+    let mut prev = t0;
+    for &te in t_eval {
+        if !te.is_finite() || (te - prev) * dir < 0.0 || (te - t1) * dir > 0.0 {
+            return Err(SolveError::InvalidInput(format!(
+                "output times must be finite, ordered from t0 = {t0} to t1 = {t1}; got {te}"
+            )));
+        }
+        prev = te;
+    }
+    Ok(())
+}
+
 /// Step-size controller.
 ///
 /// Both variants follow Hairer's `dopri5.f`: with the scaled error `err` and

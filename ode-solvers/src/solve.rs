@@ -121,21 +121,6 @@ pub fn solve_adaptive<S: ErrorNorm>(
     solve_adaptive_at(tab, f, t0, t1, y0, &[], opts)
 }
 
-/// Checks that output times are finite, ordered in the direction of integration and in the span.
-pub(crate) fn check_t_eval(t0: f64, t1: f64, t_eval: &[f64]) -> Result<(), SolveError> {
-    let dir = if t1 >= t0 { 1.0 } else { -1.0 };
-    let mut prev = t0;
-    for &te in t_eval {
-        if !te.is_finite() || (te - prev) * dir < 0.0 || (te - t1) * dir > 0.0 {
-            return Err(SolveError::InvalidInput(format!(
-                "output times must be finite, ordered from t0 = {t0} to t1 = {t1}; got {te}"
-            )));
-        }
-        prev = te;
-    }
-    Ok(())
-}
-
 /// Collects dense output and (optionally) the trajectory of a generic adaptive solve.
 struct Collect<S> {
     output: Vec<S>,

@@ -7,8 +7,7 @@
 //! ([`crate::FixedStepper`], [`crate::AdaptiveSolver`]) with a workspace of `Vec<f64>` made
 //! once at construction.
 
-use crate::options::{StepControl, admit_step, next_step_after_accept};
-use crate::solve::check_t_eval;
+use crate::options::{StepControl, admit_step, check_t_eval, next_step_after_accept};
 use crate::{AdaptiveOptions, ErrorNorm, Interpolant, SolveError, State, Stats, StepGrid, Tableau};
 
 /// The non-zero weights of one tableau row with their stage indices: `(j, wⱼ)`.
