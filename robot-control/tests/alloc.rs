@@ -14,12 +14,16 @@ use robot_control::{CommandMode, ControllerConfig};
 #[global_allocator]
 static GLOBAL: dhat::Alloc = dhat::Alloc;
 
-/// Blocks allocated so far (this binary runs one test, so only its thread allocates).
+/// Blocks allocated so far (this binary has no test harness: its one thread is the ticks').
 fn allocations() -> u64 {
     dhat::HeapStats::get().total_blocks
 }
 
-#[test]
+fn main() {
+    ticks_do_not_allocate();
+    println!("ticks_do_not_allocate: ok");
+}
+
 fn ticks_do_not_allocate() {
     let _profiler = dhat::Profiler::builder().testing().build();
     let arm = Arm::panda().with_tool(Tool::FrankaHand);
