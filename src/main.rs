@@ -34,7 +34,7 @@ enum Command {
     /// The learned velocity f(x) of a saved model at one point, as JSON.
     Field(cli::field::FieldArgs),
     /// Train and evaluate many LASA shapes × seeds; tables and a box plot.
-    LasaBench(cli::bench::BenchArgs),
+    LasaBench(lasa_bench::sweep::SweepArgs),
     /// The paper's ablations: solvers, architectures, Jacobian computation.
     Ablate(cli::ablate::AblateArgs),
     /// Franka (Panda or FR3) forward kinematics: pose (row-major 4×4) and 6×7 Jacobian as JSON.

@@ -52,23 +52,6 @@ pub fn load_demonstrations(
     }
 }
 
-/// Parses a shape name with the valid names in the error.
-fn parse_shape(name: &str) -> Result<lasa_data::Shape> {
-    name.parse::<lasa_data::Shape>()
-        .map_err(|e| anyhow::anyhow!("{e}"))
-}
-
-/// The shapes of `--shapes`: `all`, or a comma-separated list of names.
-///
-/// # Errors
-/// An unknown name (the message lists the valid ones).
-pub fn parse_shape_list(text: &str) -> Result<Vec<lasa_data::Shape>> {
-    if text.trim().eq_ignore_ascii_case("all") {
-        return Ok(lasa_data::Shape::ALL.to_vec());
-    }
-    text.split(',').map(parse_shape).collect()
-}
-
 /// Creates `dir` and checks that files can be written into it.
 pub fn prepare_out_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir)

@@ -8,6 +8,8 @@
 //! <shape>-<method>-seed<s>.csv`, and the report: `table.md`, `per_demo.csv`, `trials.json` and
 //! one box plot per protocol.
 
+mod args;
+
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -19,6 +21,8 @@ use crate::compare::{
     self, BenchShape, CompareSettings, Job, MethodKind, Preprocessing, Protocol, Trial,
 };
 use crate::{plot, report};
+
+pub use args::{ShapeList, SweepArgs, parse_shape_list};
 
 /// What every job of a sweep shares: the methods, protocols, shapes and seeds it runs, their
 /// settings, and where the results go.
