@@ -1,6 +1,6 @@
 //! Row-major demonstrations as plain slices, and the trait both baselines implement.
 
-use neural_field::TrainingData;
+use lasa_data::TrainingData;
 
 use crate::error::BaselineError;
 

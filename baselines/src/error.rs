@@ -1,6 +1,7 @@
 //! The crate's error type.
 
-use neural_field::{DataError, TapeError};
+use lasa_data::DataError;
+use neural_field::TapeError;
 
 /// What went wrong fitting or running a baseline.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -8,7 +8,7 @@ pub use demo::{Demonstration, MotionModel, training_data};
 pub use dmp::{Dmp, DmpConfig, DmpScaling, DmpSet, fit_dmps};
 pub use error::BaselineError;
 /// The training data of every trained model of the workspace (SDS-EF here).
-pub use neural_field::TrainingData;
+pub use lasa_data::TrainingData;
 pub mod sdsef;
 pub use sdsef::{FitReport, SDSEF_NUMERICS, SdsEf, SdsEfConfig, fit_sdsef};
 pub mod preprocess;

@@ -12,13 +12,13 @@ use crate::DsError;
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::rollout::{Rollout, RolloutConfig};
 
-/// [`neural_field::training_data::row_major`] with this crate's error.
+/// [`lasa_data::row_major`] with this crate's error.
 pub(crate) fn row_major<'a>(
     xs: &ArrayView2<'a, f64>,
     d: usize,
     what: &'static str,
 ) -> Result<Cow<'a, [f64]>, DsError> {
-    Ok(neural_field::training_data::row_major(xs, d, what)?)
+    Ok(lasa_data::row_major(xs, d, what)?)
 }
 
 /// A row-major buffer of whole rows of `d ≥ 1` values as an N × d array (no copy).

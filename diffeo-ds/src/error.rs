@@ -87,10 +87,10 @@ pub enum DsError {
     },
 }
 
-impl From<neural_field::DataError> for DsError {
+impl From<lasa_data::DataError> for DsError {
     /// Bad training data, as the variant this crate uses for the same problem elsewhere.
-    fn from(e: neural_field::DataError) -> Self {
-        use neural_field::DataError;
+    fn from(e: lasa_data::DataError) -> Self {
+        use lasa_data::DataError;
         match e {
             DataError::DimensionMismatch {
                 what,

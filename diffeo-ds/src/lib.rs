@@ -22,18 +22,18 @@ pub use error::DsError;
 pub use flow::{Flow, FlowJacobian, FlowWorkspace};
 pub use goal::MovedGoal;
 pub use integration::Integration;
+pub use lasa_data::{DataError, DemoArrays, DemoSpan, TrainingData};
 pub use model_file::{
     DataRecord, DataSource, Frame, MODEL_FORMAT, MODEL_VERSION, Normalization, SavedModel,
     write_atomically,
 };
-pub use neural_field::{DataError, DemoArrays};
 pub use rollout::{Rollout, RolloutConfig, TimeStepper};
 pub use speed::speed_network;
 pub use stability::{PathCheck, PathOutcome, check_paths, error_chain};
 pub use train::{
-    DemoSpan, LrSchedule, Minibatch, Monitor, Progress, Session, TerminationReason, TrainConfig,
-    TrainReport, TrainingData, loss, loss_and_gradient, loss_and_gradient_sharded, rollout_area,
-    rollout_error, rollout_error_and_area, train,
+    LrSchedule, Minibatch, Monitor, Progress, Session, TerminationReason, TrainConfig, TrainReport,
+    loss, loss_and_gradient, loss_and_gradient_sharded, rollout_area, rollout_error,
+    rollout_error_and_area, train,
 };
 pub use trajectory::{
     TrajectoryLoss, solution_error, trajectory_loss, trajectory_loss_and_gradient,

@@ -20,6 +20,7 @@
 //! for the discrete model like the velocity loss's. The architecture, and with it the
 //! stability guarantee, is unchanged: this only changes what the parameters are fitted to.
 
+use lasa_data::{DemoSpan, TrainingData};
 use neural_field::Matrix;
 use serde::{Deserialize, Serialize};
 
@@ -27,7 +28,6 @@ use crate::DsError;
 use crate::ds::DiffeoDs;
 use crate::integration::Direction;
 use crate::tape_flow::{Segment, fixed_scheme};
-use crate::train::{DemoSpan, TrainingData};
 
 /// The trajectory term of [`crate::TrainConfig`]: `weight` × L_traj is added to the velocity
 /// loss, with `points_per_demo` times drawn per demonstration and step (stratified, like the

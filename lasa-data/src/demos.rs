@@ -7,8 +7,10 @@ use std::path::PathBuf;
 
 use sha2::{Digest, Sha256};
 
-use crate::data::{ShapeData, source_bytes};
+use crate::data::ShapeData;
 use crate::error::LasaError;
+#[cfg(feature = "bundled")]
+use crate::load::source_bytes;
 use crate::preprocess::StartTransient;
 use crate::shape::Shape;
 
@@ -509,10 +511,11 @@ impl DemoSet {
     }
 
     /// The demonstrations of a LASA shape as [`crate::load`] reads them, with the sha256 of
-    /// the `.mat` file's bytes.
+    /// the `.mat` file's bytes. Needs the default feature `bundled`.
     ///
     /// # Errors
     /// As [`crate::load`].
+    #[cfg(feature = "bundled")]
     pub fn lasa(shape: Shape) -> Result<Self, DemoError> {
         let (bytes, path) = source_bytes(shape)?;
         let data = crate::mat5::parse(&bytes, shape, &path)?;

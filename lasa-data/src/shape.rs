@@ -90,7 +90,7 @@ impl Shape {
 
     /// The dataset's name for the shape, which is also the stem of its `.mat` file.
     pub fn name(self) -> &'static str {
-        crate::data::bundled_file(self).0
+        NAMES[self as usize]
     }
 
     /// The file name of the shape's original data (`"<name>.mat"`).
@@ -116,6 +116,41 @@ impl Shape {
         self.index() >= 27
     }
 }
+
+/// The dataset's names (the stems of the original files), in index order; the bundled data
+/// crates list their files in the same order under the same stems (a test checks it).
+const NAMES: [&str; 30] = [
+    "Angle",
+    "BendedLine",
+    "CShape",
+    "GShape",
+    "heee",
+    "JShape",
+    "Khamesh",
+    "LShape",
+    "NShape",
+    "PShape",
+    "RShape",
+    "Saeghe",
+    "Sharpc",
+    "Sine",
+    "Snake",
+    "Spoon",
+    "Sshape",
+    "Trapezoid",
+    "Worm",
+    "WShape",
+    "Zshape",
+    "JShape_2",
+    "Leaf_1",
+    "Leaf_2",
+    "DoubleBendedLine",
+    "Line",
+    "Multi_Models_1",
+    "Multi_Models_2",
+    "Multi_Models_3",
+    "Multi_Models_4",
+];
 
 impl fmt::Display for Shape {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

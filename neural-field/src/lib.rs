@@ -10,7 +10,6 @@ pub mod network;
 pub mod optim;
 pub mod tape;
 pub mod trainer;
-pub mod training_data;
 
 pub use activation::{Activation, UnknownActivation};
 pub use few_rows::on_worker;
@@ -22,6 +21,3 @@ pub use network::{
 };
 pub use optim::{Adam, AdamConfig, LrSchedule, clip_grad_norm};
 pub use tape::{Gradients, Tape, TapeError, Var};
-#[cfg(feature = "ndarray")]
-pub use training_data::DemoArrays;
-pub use training_data::{DataError, DemoSpan, TrainingData};

@@ -2,11 +2,12 @@
 
 use std::ops::ControlFlow;
 
+use lasa_data::TrainingData;
 use neural_field::trainer::{
     self, NonFinite, Objective, Score, Selection, TerminationReason, TrainError, TrainerConfig,
     WeightDecay,
 };
-use neural_field::{Activation, LrSchedule, Matrix, NetParams, Tape, TrainingData, Var};
+use neural_field::{Activation, LrSchedule, Matrix, NetParams, Tape, Var};
 use serde::{Deserialize, Serialize};
 
 use super::{SdsEf, SdsEfConfig};

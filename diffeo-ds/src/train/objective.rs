@@ -1,6 +1,7 @@
 //! The training objective: the velocity loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² and its exact gradient
 //! through both solves, sharded over threads, plus the optional trajectory term.
 
+use lasa_data::TrainingData;
 use neural_field::{Matrix, Workspace};
 use ode_solvers::Tableau;
 use rayon::prelude::*;
@@ -13,7 +14,7 @@ use crate::speed::{speed_gradient, speeds_into};
 use crate::tape_flow::{Segment, fixed_scheme};
 use crate::trajectory::trajectory_loss_and_gradient;
 
-use super::{TrainConfig, TrainingData};
+use super::config::TrainConfig;
 
 /// The training loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² evaluated on the f64 path with `mode`.
 ///

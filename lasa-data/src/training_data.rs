@@ -1,6 +1,6 @@
 //! Training data: demonstration pairs (xₖ, ẋₖ) grouped into demonstrations with their sampling
 //! intervals, and the row subsets that minibatches and monitors take of them. The one data type
-//! of every model trained with [`crate::trainer`] (the ODE-driven DS and SDS-EF alike).
+//! of every model trained with `neural_field::trainer` (the ODE-driven DS and SDS-EF alike).
 
 /// Why training data could not be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -31,13 +31,13 @@ pub enum DataError {
 /// runs of rows in time order, each with its sampling interval when known).
 ///
 /// ```
-/// use neural_field::TrainingData;
+/// use lasa_data::TrainingData;
 /// // Two demonstrations in ℝ² sampled every 0.1 s.
 /// let (a, b) = ([0.0, 0.0, 1.0, 0.0, 2.0, 0.0], [5.0, 5.0, 5.0, 6.0]);
 /// let data = TrainingData::from_demos(2, &[(&a, &a, 0.1), (&b, &b, 0.1)])?;
 /// assert_eq!((data.len(), data.demos().len()), (5, 2));
 /// assert_eq!(data.mean_endpoint(), vec![3.5, 3.0]);
-/// # Ok::<(), neural_field::DataError>(())
+/// # Ok::<(), lasa_data::DataError>(())
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingData {
