@@ -5,6 +5,7 @@
 //! calls release the GIL; training checks for Ctrl-C between steps.
 
 mod arrays;
+mod bench;
 mod control;
 mod demos;
 mod errors;
@@ -30,6 +31,7 @@ fn _odemorph(m: &Bound<'_, PyModule>) -> PyResult<()> {
         ("metrics", metrics::register),
         ("demos", demos::register),
         ("panda", kin::register),
+        ("bench", bench::register),
     ] {
         let sub = PyModule::new(py, name)?;
         add(&sub)?;

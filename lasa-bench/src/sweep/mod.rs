@@ -103,6 +103,18 @@ impl Sweep {
         jobs
     }
 
+    /// The threads `job` trains on, and so the CPUs a scheduler gives it: the ODE method's
+    /// `threads` (the gradient's shards with one attempt; with several, at most that many
+    /// attempts side by side, each on one thread), one for the baselines.
+    pub fn threads(&self, job: &Job) -> usize {
+        let ode = &self.settings.ode;
+        match job.method {
+            MethodKind::Ode if ode.attempts > 1 => ode.threads.clamp(1, ode.attempts),
+            MethodKind::Ode => ode.threads,
+            MethodKind::SdsEfRelease | MethodKind::SdsEf | MethodKind::Dmp => 1,
+        }
+    }
+
     /// Writes `config.toml` (every setting, the ODE method's as the TOML `train --config`
     /// reads) and creates `trials/`.
     ///
