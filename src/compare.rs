@@ -476,11 +476,12 @@ pub struct MethodRun {
 }
 
 /// Trains `method` on `shape` under `protocol` with `seed` and scores its rollouts. `stop` is
-/// polled between ODE training steps; true stops the training and the job is an error.
+/// polled between the training steps of the ODE method and SDS-EF; true stops the training
+/// and the job is an error (a stopped training is not a finished trial).
 ///
 /// # Errors
-/// Invalid settings or data, divergent training, an interrupted ODE training, a failed
-/// rollout or metric.
+/// Invalid settings or data, divergent training, an interrupted ODE or SDS-EF training, a
+/// failed rollout or metric.
 pub fn run_method(
     bench: &BenchShape,
     method: MethodKind,
@@ -544,8 +545,22 @@ pub fn run_method(
             let (xs, vs) = data.training_pairs_flat();
             let demos = [Demonstration::new(&xs, &vs, train.dt)];
             let config = SdsEfConfig { seed, ..own };
-            let (model, report) =
-                baselines::fit_sdsef(&demos, 2, &bench.goal, &config).context("training SDS-EF")?;
+            let (model, report) = baselines::fit_sdsef(&demos, 2, &bench.goal, &config, |_| {
+                if stop() {
+                    ControlFlow::Break(())
+                } else {
+                    ControlFlow::Continue(())
+                }
+            })
+            .context("training SDS-EF")?;
+            // As for the ODE method: a stopped fit is not saved as a finished trial.
+            if report.stopped() {
+                bail!(
+                    "interrupted after {} of {} training epochs (not saved)",
+                    report.epochs_run,
+                    config.epochs
+                );
+            }
             let fit_seconds = fitted();
             nonfinite_at =
                 (report.termination == TerminationReason::NonFinite).then_some(report.losses.len());

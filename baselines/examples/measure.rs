@@ -81,7 +81,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let mut model = SdsEf::new(2, pre.goal(), &cfg)?;
         let t0 = Instant::now();
-        let report = model.train(&td)?;
+        let report = model.train(&td, |_| std::ops::ControlFlow::Continue(()))?;
         let secs = t0.elapsed().as_secs_f64();
         println!(
             "SDS-EF {} (official preprocessing, {} samples, dt {}): {} epochs in {:.1} s ({:.3} s/epoch), loss {:.5} -> {:.5}",

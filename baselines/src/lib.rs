@@ -10,6 +10,8 @@ pub use error::BaselineError;
 /// The training data of every trained model of the workspace (SDS-EF here).
 pub use neural_field::TrainingData;
 pub mod sdsef;
+/// What SDS-EF's training observer sees after every epoch, and why training stopped.
+pub use neural_field::trainer::{Progress, TerminationReason};
 pub use sdsef::{FitReport, SDSEF_NUMERICS, SdsEf, SdsEfConfig, fit_sdsef};
 pub mod preprocess;
 pub use preprocess::{

@@ -3,9 +3,10 @@
 use baselines::{
     BaselineError, Demonstration, MotionModel, SdsEf, SdsEfConfig, fit_sdsef, training_data,
 };
+use baselines::{Progress, TerminationReason};
 use lasa_data::Shape;
-use neural_field::trainer::TerminationReason;
 use proptest::prelude::*;
+use std::ops::ControlFlow;
 
 use crate::common::{FlatShape, Stream};
 
@@ -20,6 +21,11 @@ fn random_model(config: &SdsEfConfig, goal: &[f64], seed: u64, amplitude: f64) -
         .collect();
     m.set_params(&p).unwrap();
     m
+}
+
+/// An observer that never stops training.
+fn go_on(_: &Progress) -> ControlFlow<()> {
+    ControlFlow::Continue(())
 }
 
 fn small_config() -> SdsEfConfig {
@@ -238,7 +244,7 @@ fn short_training_on_a_lasa_shape_lowers_the_loss() {
         ..SdsEfConfig::default()
     };
     let t0 = std::time::Instant::now();
-    let (model, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg).unwrap();
+    let (model, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg, go_on).unwrap();
     eprintln!(
         "SDS-EF 40 epochs on 420 points: {:.2} s, loss {:.5} → {:.5}",
         t0.elapsed().as_secs_f64(),
@@ -309,7 +315,7 @@ fn a_wall_clock_budget_stops_training_once_it_has_run_out() {
         budget_seconds: Some(1e-9),
         ..small_config()
     };
-    let (_, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg).unwrap();
+    let (_, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg, go_on).unwrap();
     assert_eq!(report.termination, TerminationReason::Budget);
     // The budget has run out by the time the initial loss is known: no step is taken.
     assert_eq!(report.losses.len(), 1, "{:?}", report.losses);
@@ -318,9 +324,53 @@ fn a_wall_clock_budget_stops_training_once_it_has_run_out() {
         ..small_config()
     };
     assert!(matches!(
-        fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &bad),
+        fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &bad, go_on),
         Err(BaselineError::InvalidConfig(_))
     ));
+}
+
+#[test]
+fn an_observer_stops_training_after_the_epoch_it_breaks_at() {
+    let data = FlatShape::load(Shape::Sshape, Some(20));
+    let demos = data.demonstrations();
+    let cfg = SdsEfConfig {
+        epochs: 1000,
+        ..small_config()
+    };
+    let k = 3;
+    let mut seen = Vec::new();
+    let (model, report) = fit_sdsef(&demos, 2, &[0.0, 0.0], &cfg, |p| {
+        seen.push(p.iteration);
+        if p.iteration == k {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert!(report.stopped());
+    assert_eq!(report.termination, TerminationReason::Interrupted);
+    assert_eq!((report.epochs_run, seen), (k, vec![1, 2, 3]));
+    // The losses of θ₀ … θ_{k−1}: θ_k is not scored, and the kept model is the best of those.
+    assert_eq!(report.losses.len(), k, "{:?}", report.losses);
+    let td = training_data(&demos, 2).unwrap();
+    let (loss, _) = model.loss_and_gradient(&td).unwrap();
+    assert_eq!(loss.to_bits(), report.best_loss.to_bits());
+    // The same epochs as a run planned for k that finishes them: a finished fit, not a
+    // stopped one, whatever its observer says at its last epoch.
+    let short = SdsEfConfig { epochs: k, ..cfg };
+    let (_, finished) = fit_sdsef(&demos, 2, &[0.0, 0.0], &short, |p| {
+        if p.iteration == k {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .unwrap();
+    assert!(!finished.stopped() && finished.epochs_run == k);
+    assert_eq!(finished.termination, TerminationReason::Iterations);
+    let bits = |l: &[f64]| l.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&finished.losses[..k]), bits(&report.losses));
 }
 
 #[test]

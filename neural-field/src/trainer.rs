@@ -1,21 +1,26 @@
 //! One training loop for every model of the workspace, split as argmin splits it: the problem
-//! is an [`Objective`] (parameters, loss and gradient, a criterion), the solver is [`Adam`],
-//! and [`train`] is the loop with its policies (schedule, clipping, weight decay, keep-best,
-//! patience, what a non-finite step does, a wall-clock budget, an observer that can stop it).
+//! is an [`Objective`] (parameters, loss and gradient), with [`Evaluate`] when it has a
+//! criterion of its own; the solver is [`Adam`], and [`train`] is the loop with its policies
+//! (schedule, clipping, weight decay, keep-best, patience, what a non-finite step does, a
+//! wall-clock budget, an observer that can stop it).
+//!
+//! The two policies whose choice changes what can happen are types: the selection
+//! ([`StepLoss`] for any objective, [`Every`] only for one that can [`Evaluate`] itself) and the
+//! non-finite policy ([`Stop`], which fails only with [`NonFiniteStart`], and [`Rollback`],
+//! which fails only with [`Diverged`]), so a caller handles exactly the outcomes its choice has.
 //!
 //! Each step `it` (0-based) of [`train`]:
 //! 1. the objective's loss and gradient at the current parameters θ_it;
-//! 2. with [`Selection::StepLoss`], that loss is the criterion of θ_it;
+//! 2. with [`StepLoss`], that loss is the criterion of θ_it;
 //! 3. weight decay, clipping and the Adam update to θ_{it+1};
-//! 4. with [`Selection::Every`], the objective's criterion of θ_{it+1} every n steps and after
-//!    the last;
+//! 4. with [`Every`], the objective's criterion of θ_{it+1} every n steps and after the last;
 //! 5. the observer, then the stops: interrupted, budget, patience.
 //!
 //! With `StepLoss` a run that completes its steps evaluates θ_N once more at the end. The kept
 //! parameters are those of the lowest criterion seen (strictly lower than the best so far).
 //!
 //! ```
-//! use neural_field::trainer::{self, Objective, Score, TrainerConfig};
+//! use neural_field::trainer::{self, Objective, TrainerConfig};
 //! // Minimise (θ − 3)².
 //! struct Parabola(Vec<f64>);
 //! impl Objective for Parabola {
@@ -25,10 +30,6 @@
 //!     fn loss_and_gradient(&mut self, _: usize) -> Result<Option<(f64, Vec<f64>)>, Self::Error> {
 //!         let r = self.0[0] - 3.0;
 //!         Ok(Some((r * r, vec![2.0 * r])))
-//!     }
-//!     fn criterion(&mut self) -> Result<Score, Self::Error> {
-//!         let r = self.0[0] - 3.0;
-//!         Ok(Score::of(r * r))
 //!     }
 //! }
 //! let config = TrainerConfig { iterations: 2000, learning_rate: 0.05, ..TrainerConfig::default() };
@@ -43,6 +44,8 @@ use std::time::{Duration, Instant};
 use serde::{Deserialize, Serialize};
 
 use crate::optim::{Adam, AdamConfig, LrSchedule, clip_grad_norm};
+
+use policy::{NonFiniteStep, Scoring, Verdict};
 
 /// What the loop needs of a model and its data.
 pub trait Objective {
@@ -68,18 +71,20 @@ pub trait Objective {
     }
 
     /// The loss and its gradient for step `step` at the current parameters (a minibatch may
-    /// be drawn here); `Ok(None)` when they are not finite (handled by [`NonFinite`]).
+    /// be drawn here); `Ok(None)` when they are not finite (handled by the [`NonFinitePolicy`]).
     ///
     /// # Errors
     /// The model's; it ends training.
     fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, Self::Error>;
+}
 
-    /// The criterion of the current parameters for [`Selection::Every`] (unused with
-    /// [`Selection::StepLoss`]).
+/// An objective with a criterion of its own, which [`Every`] selects by.
+pub trait Evaluate: Objective {
+    /// The criterion of the current parameters.
     ///
     /// # Errors
     /// The model's. At the start an error ends training; later, an error for which
-    /// [`Objective::recoverable`] holds counts as no improvement.
+    /// [`Evaluate::recoverable`] holds counts as no improvement.
     fn criterion(&mut self) -> Result<Score, Self::Error>;
 
     /// Whether a criterion error after the start only means "no improvement" (for example a
@@ -118,33 +123,112 @@ pub enum WeightDecay {
     L2(f64),
 }
 
-/// Which evaluations select the kept parameters (and what patience counts).
+/// Selection by the loss every step computes, as the criterion of the parameters it was
+/// computed at (before that step's update): every step is an evaluation. Any objective.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct StepLoss;
+
+/// Selection by [`Evaluate::criterion`] at the start, every this many steps and after the last.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum Selection {
-    /// The loss every step computes, as the criterion of the parameters it was computed at
-    /// (before that step's update): every step is an evaluation.
-    StepLoss,
-    /// [`Objective::criterion`] at the start, every this many steps and after the last.
-    Every(usize),
+pub struct Every(pub usize);
+
+/// Which evaluations select the kept parameters of an objective `O` (and what patience
+/// counts): [`StepLoss`] for any objective, [`Every`] for one that can [`Evaluate`] itself.
+pub trait Selection<O: Objective>: Copy {
+    /// How the loop scores parameters under this selection.
+    #[doc(hidden)]
+    fn scoring(&self) -> Scoring<O>;
 }
 
-/// What a non-finite loss, gradient or updated parameter vector does.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum NonFinite {
-    /// End training ([`TerminationReason::NonFinite`]); a non-finite loss or gradient at the
-    /// start is an error, [`TrainError::NonFiniteStart`].
-    Stop,
-    /// Put back the last finite parameters, forget Adam's moments and halve the learning rate
-    /// from then on; more than `max_retries` in a row is [`TrainError::Diverged`].
-    Rollback {
-        /// Consecutive non-finite steps tolerated.
-        max_retries: usize,
-    },
+impl<O: Objective> Selection<O> for StepLoss {
+    fn scoring(&self) -> Scoring<O> {
+        Scoring::StepLoss
+    }
 }
 
-/// The settings of [`train`].
+impl<O: Evaluate> Selection<O> for Every {
+    fn scoring(&self) -> Scoring<O> {
+        Scoring::Every {
+            every: self.0,
+            criterion: O::criterion,
+            recoverable: O::recoverable,
+        }
+    }
+}
+
+/// What a non-finite loss, gradient or updated parameter vector does: [`Stop`] or
+/// [`Rollback`], each with its own way to fail.
+pub trait NonFinitePolicy: Copy {
+    /// The error of a run this policy gives up.
+    type Failure;
+
+    /// What the loop does with a non-finite step.
+    #[doc(hidden)]
+    fn react(&self, step: &NonFiniteStep) -> Verdict<Self::Failure>;
+}
+
+/// End training ([`TerminationReason::NonFinite`]); a non-finite loss or gradient at the
+/// start fails with [`NonFiniteStart`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct Stop;
+
+/// Put back the last finite parameters, forget Adam's moments and halve the learning rate
+/// from then on; more than `max_retries` in a row fails with [`Diverged`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Rollback {
+    /// Consecutive non-finite steps tolerated.
+    pub max_retries: usize,
+}
+
+impl NonFinitePolicy for Stop {
+    type Failure = NonFiniteStart;
+
+    fn react(&self, step: &NonFiniteStep) -> Verdict<NonFiniteStart> {
+        if step.iteration == 0 && step.loss_not_finite {
+            Verdict::Fail(NonFiniteStart)
+        } else {
+            Verdict::End
+        }
+    }
+}
+
+impl NonFinitePolicy for Rollback {
+    type Failure = Diverged;
+
+    fn react(&self, step: &NonFiniteStep) -> Verdict<Diverged> {
+        Verdict::Rollback {
+            give_up: (step.retries > self.max_retries).then_some(Diverged {
+                iteration: step.iteration,
+                retries: step.retries,
+                learning_rate: step.learning_rate,
+            }),
+        }
+    }
+}
+
+/// How [`Stop`] fails: the loss or gradient at the start was not finite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("the loss or gradient at the start is not finite")]
+pub struct NonFiniteStart;
+
+/// How [`Rollback`] fails: more than `max_retries` consecutive non-finite steps; the
+/// objective holds the best parameters.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "{retries} consecutive non-finite steps up to step {iteration} (learning rate {learning_rate:e})"
+)]
+pub struct Diverged {
+    /// The step at which it gave up.
+    pub iteration: usize,
+    /// Consecutive non-finite steps.
+    pub retries: usize,
+    /// The learning rate of that step.
+    pub learning_rate: f64,
+}
+
+/// The settings of [`train`]: `S` is the [`Selection`], `N` the [`NonFinitePolicy`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct TrainerConfig {
+pub struct TrainerConfig<S = StepLoss, N = Stop> {
     /// Adam steps (at most).
     pub iterations: usize,
     /// Base learning rate.
@@ -156,17 +240,17 @@ pub struct TrainerConfig {
     /// Weight decay.
     pub weight_decay: WeightDecay,
     /// Which evaluations select the kept parameters.
-    pub selection: Selection,
+    pub selection: S,
     /// Stop after this many evaluations without improvement.
     pub patience: Option<usize>,
     /// What a non-finite step does.
-    pub non_finite: NonFinite,
+    pub non_finite: N,
     /// Stop after the step that exceeds this many seconds.
     pub budget_seconds: Option<f64>,
     /// Polyak averaging: with `Some(β)`, β ∈ (0, 1), an exponential moving average
     /// θ̄ ← β θ̄ + (1 − β) θ of the parameters after every finite step (θ̄ starts at θ₀).
-    /// The evaluations of [`Selection::Every`] score θ̄ and keep-best keeps it, while the steps
-    /// go on from θ. It averages out the minibatch noise of the last ≈ 1 / (1 − β) steps.
+    /// The evaluations of [`Every`] score θ̄ and keep-best keeps it, while the steps go on
+    /// from θ. It averages out the minibatch noise of the last ≈ 1 / (1 − β) steps.
     #[serde(default)]
     pub average: Option<f64>,
 }
@@ -181,9 +265,9 @@ impl Default for TrainerConfig {
             schedule: LrSchedule::Constant,
             grad_clip: None,
             weight_decay: WeightDecay::Decoupled(0.0),
-            selection: Selection::StepLoss,
+            selection: StepLoss,
             patience: None,
-            non_finite: NonFinite::Stop,
+            non_finite: Stop,
             budget_seconds: None,
             average: None,
         }
@@ -220,14 +304,14 @@ pub enum TerminationReason {
     Patience,
     /// The observer asked to stop.
     Interrupted,
-    /// A step was not finite ([`NonFinite::Stop`]).
+    /// A step was not finite ([`Stop`], or a non-finite loss at the last parameters).
     NonFinite,
 }
 
 /// What [`train`] did; the objective holds the best parameters when it returns.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainerReport {
-    /// The score at the start ([`Selection::Every`] only).
+    /// The score at the start ([`Every`] only).
     pub initial: Option<Score>,
     /// The best score seen (the kept parameters'); an infinite criterion if none was.
     pub best: Score,
@@ -235,7 +319,7 @@ pub struct TrainerReport {
     pub best_iteration: usize,
     /// Steps run.
     pub iterations_run: usize,
-    /// Steps rolled back ([`NonFinite::Rollback`]).
+    /// Steps rolled back ([`Rollback`]).
     pub rollbacks: usize,
     /// Why training stopped.
     pub termination: TerminationReason,
@@ -245,35 +329,58 @@ pub struct TrainerReport {
     pub seconds: f64,
 }
 
-/// How [`train`] fails.
-#[derive(Debug)]
-pub enum TrainError<E> {
+/// How [`train`] fails; `F` is the non-finite policy's [`NonFinitePolicy::Failure`].
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError<E, F> {
     /// The objective's error.
+    #[error("{0}")]
     Objective(E),
     /// A setting out of range (named in the message).
+    #[error("invalid training setting: {0}")]
     InvalidConfig(String),
-    /// The loss or gradient at the start was not finite ([`NonFinite::Stop`]).
-    NonFiniteStart,
-    /// More than `max_retries` consecutive non-finite steps ([`NonFinite::Rollback`]); the
-    /// objective holds the best parameters.
-    Diverged {
-        /// The step at which it gave up.
-        iteration: usize,
-        /// Consecutive non-finite steps.
-        retries: usize,
-        /// The learning rate of that step.
-        learning_rate: f64,
-    },
+    /// The non-finite policy gave up: [`NonFiniteStart`] for [`Stop`], [`Diverged`] for
+    /// [`Rollback`].
+    #[error("{0}")]
+    NonFinite(F),
 }
 
-impl TrainerConfig {
+impl<S, N> TrainerConfig<S, N> {
+    /// The same settings with another selection.
+    pub fn select_by<T>(self, selection: T) -> TrainerConfig<T, N> {
+        TrainerConfig {
+            iterations: self.iterations,
+            learning_rate: self.learning_rate,
+            schedule: self.schedule,
+            grad_clip: self.grad_clip,
+            weight_decay: self.weight_decay,
+            selection,
+            patience: self.patience,
+            non_finite: self.non_finite,
+            budget_seconds: self.budget_seconds,
+            average: self.average,
+        }
+    }
+
+    /// The same settings with another non-finite policy.
+    pub fn on_non_finite<T>(self, non_finite: T) -> TrainerConfig<S, T> {
+        TrainerConfig {
+            iterations: self.iterations,
+            learning_rate: self.learning_rate,
+            schedule: self.schedule,
+            grad_clip: self.grad_clip,
+            weight_decay: self.weight_decay,
+            selection: self.selection,
+            patience: self.patience,
+            non_finite,
+            budget_seconds: self.budget_seconds,
+            average: self.average,
+        }
+    }
+
     /// Checks the values: a positive finite learning rate, clip and budget, a finite
-    /// non-negative weight decay, `Selection::Every(n)` with n ≥ 1, an averaging factor in
-    /// (0, 1) with `Selection::Every`.
-    ///
-    /// # Errors
-    /// The first bad value, named.
-    pub fn validate(&self) -> Result<(), String> {
+    /// non-negative weight decay, evaluations every n ≥ 1 steps (`every`, none for
+    /// [`StepLoss`]), an averaging factor in (0, 1) with evaluations.
+    fn check(&self, every: Option<usize>) -> Result<(), String> {
         let positive = |v: f64| v.is_finite() && v > 0.0;
         let decay = match self.weight_decay {
             WeightDecay::Decoupled(l) | WeightDecay::L2(l) => l,
@@ -293,24 +400,109 @@ impl TrainerConfig {
         if !(decay.is_finite() && decay >= 0.0) {
             return Err(format!("weight decay must be ≥ 0, got {decay}"));
         }
-        if self.selection == Selection::Every(0) {
+        if every == Some(0) {
             return Err("evaluations every 0 steps".into());
         }
         if let Some(beta) = self.average {
             if !(beta > 0.0 && beta < 1.0) {
                 return Err(format!("averaging factor must lie in (0, 1), got {beta}"));
             }
-            if self.selection == Selection::StepLoss {
-                return Err("averaging needs evaluations (Selection::Every)".into());
+            if every.is_none() {
+                return Err("averaging needs evaluations (Every)".into());
             }
         }
         Ok(())
     }
 }
 
-impl<E> From<E> for TrainError<E> {
+impl<N> TrainerConfig<StepLoss, N> {
+    /// Checks the values: a positive finite learning rate, clip and budget, a finite
+    /// non-negative weight decay, no averaging (nothing would score the average).
+    ///
+    /// # Errors
+    /// The first bad value, named.
+    pub fn validate(&self) -> Result<(), String> {
+        self.check(None)
+    }
+}
+
+impl<N> TrainerConfig<Every, N> {
+    /// Checks the values: a positive finite learning rate, clip and budget, a finite
+    /// non-negative weight decay, `Every(n)` with n ≥ 1, an averaging factor in (0, 1).
+    ///
+    /// # Errors
+    /// The first bad value, named.
+    pub fn validate(&self) -> Result<(), String> {
+        self.check(Some(self.selection.0))
+    }
+}
+
+impl<E, F> From<E> for TrainError<E, F> {
     fn from(e: E) -> Self {
         TrainError::Objective(e)
+    }
+}
+
+/// The loop's side of the policies, named in their traits' hidden methods only.
+mod policy {
+    use super::{Objective, Score};
+
+    /// How parameters are scored ([`super::Selection::scoring`]).
+    pub enum Scoring<O: Objective> {
+        /// The loss of every step.
+        StepLoss,
+        /// The objective's criterion every `every` steps.
+        Every {
+            /// Steps between evaluations.
+            every: usize,
+            /// [`super::Evaluate::criterion`].
+            criterion: fn(&mut O) -> Result<Score, O::Error>,
+            /// [`super::Evaluate::recoverable`].
+            recoverable: fn(&O::Error) -> bool,
+        },
+    }
+
+    impl<O: Objective> Clone for Scoring<O> {
+        fn clone(&self) -> Self {
+            *self
+        }
+    }
+
+    impl<O: Objective> Copy for Scoring<O> {}
+
+    impl<O: Objective> Scoring<O> {
+        /// The steps between evaluations, none for the step loss.
+        pub fn every(&self) -> Option<usize> {
+            match self {
+                Scoring::StepLoss => None,
+                Scoring::Every { every, .. } => Some(*every),
+            }
+        }
+    }
+
+    /// A non-finite step, as its policy sees it.
+    pub struct NonFiniteStep {
+        /// The step (0-based).
+        pub iteration: usize,
+        /// Consecutive non-finite steps, this one included.
+        pub retries: usize,
+        /// Whether the loss or gradient (not only the update) was not finite.
+        pub loss_not_finite: bool,
+        /// The learning rate of the step.
+        pub learning_rate: f64,
+    }
+
+    /// What the loop does with a non-finite step.
+    pub enum Verdict<F> {
+        /// Fail at once.
+        Fail(F),
+        /// End the run ([`super::TerminationReason::NonFinite`]).
+        End,
+        /// Put back the last finite parameters and go on, or then fail with `give_up`.
+        Rollback {
+            /// The failure, when too many steps in a row were not finite.
+            give_up: Option<F>,
+        },
     }
 }
 
@@ -348,17 +540,19 @@ impl KeepBest {
     }
 }
 
-/// Trains `objective` with Adam under `config`, leaving it with the best parameters seen.
-/// `observer` is called after every step; `ControlFlow::Break(())` stops after that step.
+/// Trains `objective` (pass `&mut` to keep it) with Adam under `config`, leaving it with the
+/// best parameters seen. `observer` is called after every step; `ControlFlow::Break(())` stops
+/// after that step ([`TerminationReason::Interrupted`]).
 ///
 /// # Errors
-/// [`TrainError::InvalidConfig`] ([`TrainerConfig::validate`]); the objective's errors;
-/// [`TrainError::NonFiniteStart`] and [`TrainError::Diverged`] as [`NonFinite`] says.
-pub fn train<O: Objective>(
-    objective: &mut O,
-    config: &TrainerConfig,
+/// [`TrainError::InvalidConfig`] for a setting out of range (as `validate` says); the
+/// objective's errors;
+/// [`TrainError::NonFinite`] with the policy's failure ([`NonFiniteStart`] or [`Diverged`]).
+pub fn train<O: Objective, S: Selection<O>, N: NonFinitePolicy>(
+    objective: O,
+    config: &TrainerConfig<S, N>,
     observer: impl FnMut(&Progress) -> ControlFlow<()>,
-) -> Result<TrainerReport, TrainError<O::Error>> {
+) -> Result<TrainerReport, TrainError<O::Error, N::Failure>> {
     let mut run = Run::new(objective, config)?;
     run.run_until(config.iterations, observer)?;
     Ok(run.finish()?.1)
@@ -382,7 +576,9 @@ impl<O: Objective> Objective for &mut O {
     fn loss_and_gradient(&mut self, step: usize) -> Result<Option<(f64, Vec<f64>)>, Self::Error> {
         (**self).loss_and_gradient(step)
     }
+}
 
+impl<O: Evaluate> Evaluate for &mut O {
     fn criterion(&mut self) -> Result<Score, Self::Error> {
         (**self).criterion()
     }
@@ -395,9 +591,9 @@ impl<O: Objective> Objective for &mut O {
 /// [`train`] in pieces: a run that can pause after any step ([`Run::run_until`]) and go on
 /// later, with the same bits as one uninterrupted [`train`] of the same settings. Successive
 /// halving uses it: several runs train a prefix, and only the best goes on.
-pub struct Run<O: Objective> {
+pub struct Run<O: Objective, N = Stop> {
     objective: O,
-    config: TrainerConfig,
+    config: TrainerConfig<Scoring<O>, N>,
     /// The last finite parameters (a non-finite step never replaces them).
     params: Vec<f64>,
     best: KeepBest,
@@ -414,19 +610,25 @@ pub struct Run<O: Objective> {
     seconds: f64,
 }
 
-impl<O: Objective> Run<O> {
-    /// Validates `config` and scores the start ([`Selection::Every`]).
+impl<O: Objective, N: NonFinitePolicy> Run<O, N> {
+    /// Validates `config` and scores the start ([`Every`]).
     ///
     /// # Errors
     /// As [`train`].
-    pub fn new(objective: O, config: &TrainerConfig) -> Result<Self, TrainError<O::Error>> {
-        config.validate().map_err(TrainError::InvalidConfig)?;
+    pub fn new<S: Selection<O>>(
+        objective: O,
+        config: &TrainerConfig<S, N>,
+    ) -> Result<Self, TrainError<O::Error, N::Failure>> {
+        let config = config.select_by(config.selection.scoring());
+        config
+            .check(config.selection.every())
+            .map_err(TrainError::InvalidConfig)?;
         let start = Instant::now();
         let mut objective = objective;
         let params = objective.params();
         let initial = match config.selection {
-            Selection::Every(_) => Some(objective.criterion()?),
-            Selection::StepLoss => None,
+            Scoring::Every { criterion, .. } => Some(criterion(&mut objective)?),
+            Scoring::StepLoss => None,
         };
         let best = KeepBest {
             params: params.clone(),
@@ -447,7 +649,7 @@ impl<O: Objective> Run<O> {
         let average = config.average.map(|beta| (beta, params.clone()));
         Ok(Self {
             objective,
-            config: *config,
+            config,
             params,
             best,
             initial,
@@ -468,7 +670,7 @@ impl<O: Objective> Run<O> {
     }
 
     /// Whether the run has ended (all steps, the budget, patience, the observer, or a
-    /// non-finite step with [`NonFinite::Stop`]).
+    /// non-finite step with [`Stop`]).
     pub fn has_ended(&self) -> bool {
         self.ended.is_some()
     }
@@ -500,7 +702,7 @@ impl<O: Objective> Run<O> {
         &mut self,
         steps: usize,
         mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
-    ) -> Result<(), TrainError<O::Error>> {
+    ) -> Result<(), TrainError<O::Error, N::Failure>> {
         let start = Instant::now();
         let (config, n) = (self.config, self.config.iterations);
         let elapsed = |s: &Self| Duration::from_secs_f64(s.seconds) + start.elapsed();
@@ -511,7 +713,7 @@ impl<O: Objective> Run<O> {
             let loss_not_finite = step.is_none();
             let mut next = None;
             if let Some((value, mut grad)) = step {
-                if config.selection == Selection::StepLoss {
+                if let Scoring::StepLoss = config.selection {
                     self.best.record(it, Some(Score::of(value)), &self.params);
                 }
                 if let WeightDecay::L2(l) = config.weight_decay {
@@ -541,27 +743,26 @@ impl<O: Objective> Run<O> {
                     }
                     value
                 }
-                None => match config.non_finite {
-                    NonFinite::Stop if it == 0 && loss_not_finite => {
-                        return Err(TrainError::NonFiniteStart);
-                    }
-                    NonFinite::Stop => {
+                None => match config.non_finite.react(&NonFiniteStep {
+                    iteration: it,
+                    retries: self.retries + 1,
+                    loss_not_finite,
+                    learning_rate: lr,
+                }) {
+                    Verdict::Fail(failure) => return Err(TrainError::NonFinite(failure)),
+                    Verdict::End => {
                         self.ended = Some(TerminationReason::NonFinite);
                         break;
                     }
-                    NonFinite::Rollback { max_retries } => {
+                    Verdict::Rollback { give_up } => {
                         self.retries += 1;
                         self.rollbacks += 1;
                         self.backoff *= 0.5;
                         self.objective.restore(&self.params)?;
                         self.adam.reset();
-                        if self.retries > max_retries {
+                        if let Some(failure) = give_up {
                             self.objective.restore(&self.best.params)?;
-                            return Err(TrainError::Diverged {
-                                iteration: it,
-                                retries: self.retries,
-                                learning_rate: lr,
-                            });
+                            return Err(TrainError::NonFinite(failure));
                         }
                         f64::NAN
                     }
@@ -571,7 +772,11 @@ impl<O: Objective> Run<O> {
             let over_budget = config
                 .budget_seconds
                 .is_some_and(|b| elapsed(self).as_secs_f64() >= b);
-            if let Selection::Every(every) = config.selection
+            if let Scoring::Every {
+                every,
+                criterion,
+                recoverable,
+            } = config.selection
                 && ((it + 1).is_multiple_of(every) || it + 1 == n || over_budget)
             {
                 // With averaging, θ̄ is scored (and kept), then the steps go on from θ.
@@ -582,9 +787,9 @@ impl<O: Objective> Run<O> {
                     }
                     None => &self.params,
                 };
-                let score = match self.objective.criterion() {
+                let score = match criterion(&mut self.objective) {
                     Ok(s) => Some(s),
-                    Err(e) if O::recoverable(&e) => None,
+                    Err(e) if recoverable(&e) => None,
                     Err(e) => return Err(e.into()),
                 };
                 self.best.record(it + 1, score, scored);
@@ -618,24 +823,35 @@ impl<O: Objective> Run<O> {
         Ok(())
     }
 
-    /// Ends the run: with [`Selection::StepLoss`] a run that completed its steps scores its
-    /// last parameters, then the objective takes the best parameters. A run that has not
-    /// ended counts as interrupted.
+    /// Ends the run: with [`StepLoss`] a run that completed its steps scores its last
+    /// parameters (a non-finite loss there ends it as [`TerminationReason::NonFinite`], or
+    /// fails as the policy says at the start), then the objective takes the best parameters.
+    /// A run that has not ended counts as interrupted.
     ///
     /// # Errors
     /// As [`train`].
-    pub fn finish(mut self) -> Result<(O, TrainerReport), TrainError<O::Error>> {
+    pub fn finish(mut self) -> Result<(O, TrainerReport), TrainError<O::Error, N::Failure>> {
         let start = Instant::now();
         let n = self.config.iterations;
         let mut termination = self.ended.unwrap_or(TerminationReason::Interrupted);
         if termination == TerminationReason::Iterations
-            && self.config.selection == Selection::StepLoss
+            && let Scoring::StepLoss = self.config.selection
         {
             // The parameters of the last step have not been scored yet.
             match self.objective.loss_and_gradient(n)? {
                 Some((value, _)) => self.best.record(n, Some(Score::of(value)), &self.params),
-                None if n > 0 => termination = TerminationReason::NonFinite,
-                None => return Err(TrainError::NonFiniteStart),
+                None => match self.config.non_finite.react(&NonFiniteStep {
+                    iteration: n,
+                    retries: 0,
+                    loss_not_finite: true,
+                    learning_rate: f64::NAN,
+                }) {
+                    // With no step run these are the start parameters.
+                    Verdict::Fail(failure) => return Err(TrainError::NonFinite(failure)),
+                    Verdict::End | Verdict::Rollback { .. } => {
+                        termination = TerminationReason::NonFinite;
+                    }
+                },
             }
         }
         if self.iterations_run == n && termination != TerminationReason::NonFinite {

@@ -3,8 +3,8 @@
 use std::ops::ControlFlow;
 
 use neural_field::trainer::{
-    self, NonFinite, Objective, Progress, Score, Selection, TerminationReason, TrainError,
-    TrainerConfig, WeightDecay,
+    self, Diverged, Evaluate, Every, NonFinitePolicy, NonFiniteStart, Objective, Progress,
+    Rollback, Score, Selection, TerminationReason, TrainError, TrainerConfig, WeightDecay,
 };
 
 /// f(θ) = Σ (θᵢ − 1)², with scripted non-finite steps and a scripted criterion.
@@ -69,7 +69,9 @@ impl Objective for Scripted {
         let grad = self.theta.iter().map(|t| 2.0 * (t - 1.0)).collect();
         Ok(Some((self.loss(), grad)))
     }
+}
 
+impl Evaluate for Scripted {
     fn criterion(&mut self) -> Result<Score, String> {
         self.scored.push(self.theta.clone());
         let c = self.criteria.get(self.evaluations).copied();
@@ -81,13 +83,16 @@ impl Objective for Scripted {
     }
 }
 
-fn run(
-    obj: &mut Scripted,
-    config: &TrainerConfig,
-) -> (
-    Result<trainer::TrainerReport, TrainError<String>>,
+/// What [`run`] gives: the outcome of `train` under the policy `N`, and every step's progress.
+type Outcome<N> = (
+    Result<trainer::TrainerReport, TrainError<String, <N as NonFinitePolicy>::Failure>>,
     Vec<Progress>,
-) {
+);
+
+fn run<'a, S: Selection<&'a mut Scripted>, N: NonFinitePolicy>(
+    obj: &'a mut Scripted,
+    config: &TrainerConfig<S, N>,
+) -> Outcome<N> {
     let mut seen = Vec::new();
     let r = trainer::train(obj, config, |p| {
         seen.push(p.clone());
@@ -103,10 +108,10 @@ fn a_rolled_back_step_restores_the_parameters_and_halves_the_rate() {
     let config = TrainerConfig {
         iterations: 6,
         learning_rate: 0.1,
-        selection: Selection::Every(100),
-        non_finite: NonFinite::Rollback { max_retries: 2 },
         ..TrainerConfig::default()
-    };
+    }
+    .select_by(Every(100))
+    .on_non_finite(Rollback { max_retries: 2 });
     let (r, seen) = run(&mut obj, &config);
     let r = r.unwrap();
     assert_eq!((r.rollbacks, r.iterations_run), (2, 6));
@@ -124,15 +129,15 @@ fn too_many_non_finite_steps_in_a_row_diverge_with_the_best_parameters_restored(
     obj.nan_steps = vec![1, 2, 3, 4];
     let config = TrainerConfig {
         iterations: 10,
-        selection: Selection::Every(1),
-        non_finite: NonFinite::Rollback { max_retries: 3 },
         ..TrainerConfig::default()
-    };
+    }
+    .select_by(Every(1))
+    .on_non_finite(Rollback { max_retries: 3 });
     let (r, _) = run(&mut obj, &config);
     match r {
-        Err(TrainError::Diverged {
+        Err(TrainError::NonFinite(Diverged {
             iteration, retries, ..
-        }) => assert_eq!((iteration, retries), (4, 4)),
+        })) => assert_eq!((iteration, retries), (4, 4)),
         other => panic!("expected divergence, got {other:?}"),
     }
     // The best was after step 1 (the only finite update).
@@ -149,7 +154,7 @@ fn the_stop_policy_ends_training_and_fails_only_at_the_start() {
     obj.nan_steps = vec![0];
     assert!(matches!(
         run(&mut obj, &config).0,
-        Err(TrainError::NonFiniteStart)
+        Err(TrainError::NonFinite(NonFiniteStart))
     ));
     let mut obj = Scripted::new(vec![3.0]);
     obj.nan_steps = vec![4];
@@ -186,10 +191,10 @@ fn patience_counts_evaluations_without_improvement_and_keeps_the_best() {
     obj.criteria = vec![10.0, 5.0, 7.0, 8.0, 9.0, 9.5, 9.7];
     let config = TrainerConfig {
         iterations: 50,
-        selection: Selection::Every(1),
         patience: Some(3),
         ..TrainerConfig::default()
-    };
+    }
+    .select_by(Every(1));
     let (r, seen) = run(&mut obj, &config);
     let r = r.unwrap();
     assert_eq!(r.termination, TerminationReason::Patience);
@@ -214,9 +219,9 @@ fn l2_decay_enters_the_gradient_and_decoupled_decay_the_update() {
             iterations: 1,
             learning_rate: 0.01,
             weight_decay: wd,
-            selection: Selection::Every(1),
             ..TrainerConfig::default()
-        };
+        }
+        .select_by(Every(1));
         let _ = run(&mut obj, &config);
         obj.theta[0]
     };
@@ -234,13 +239,17 @@ fn l2_decay_enters_the_gradient_and_decoupled_decay_the_update() {
 
 #[test]
 fn settings_out_of_range_are_refused_before_any_step() {
+    fn refused<S: for<'a> Selection<&'a mut Scripted>>(bad: TrainerConfig<S>) {
+        let mut obj = Scripted::new(vec![3.0]);
+        assert!(matches!(
+            run(&mut obj, &bad).0,
+            Err(TrainError::InvalidConfig(_))
+        ));
+        assert_eq!(obj.theta, [3.0], "no step was taken");
+    }
     for bad in [
         TrainerConfig {
             learning_rate: 0.0,
-            ..TrainerConfig::default()
-        },
-        TrainerConfig {
-            selection: Selection::Every(0),
             ..TrainerConfig::default()
         },
         TrainerConfig {
@@ -252,21 +261,21 @@ fn settings_out_of_range_are_refused_before_any_step() {
             ..TrainerConfig::default()
         },
         TrainerConfig {
-            selection: Selection::Every(5),
-            average: Some(1.0),
-            ..TrainerConfig::default()
-        },
-        TrainerConfig {
             average: Some(0.9), // nothing to score the average with
             ..TrainerConfig::default()
         },
     ] {
-        let mut obj = Scripted::new(vec![3.0]);
-        assert!(matches!(
-            run(&mut obj, &bad).0,
-            Err(TrainError::InvalidConfig(_))
-        ));
-        assert_eq!(obj.theta, [3.0], "no step was taken");
+        refused(bad);
+    }
+    for bad in [
+        TrainerConfig::default().select_by(Every(0)),
+        TrainerConfig {
+            average: Some(1.0),
+            ..TrainerConfig::default()
+        }
+        .select_by(Every(5)),
+    ] {
+        refused(bad);
     }
 }
 
@@ -278,10 +287,10 @@ fn averaging_scores_and_keeps_the_moving_average_while_the_steps_go_on_from_the_
     let config = TrainerConfig {
         iterations: 4,
         learning_rate: 0.1,
-        selection: Selection::Every(2),
         average: Some(0.5),
         ..TrainerConfig::default()
-    };
+    }
+    .select_by(Every(2));
     let report = run(&mut obj, &config).0.unwrap();
     assert_eq!(obj.stepped.len(), 4);
     // Every step starts from the previous step's parameters, not from the average.
@@ -313,11 +322,11 @@ fn a_run_in_pieces_takes_the_steps_of_one_uninterrupted_run() {
     let config = TrainerConfig {
         iterations: 10,
         learning_rate: 0.1,
-        selection: Selection::Every(2),
-        non_finite: NonFinite::Rollback { max_retries: 2 },
         average: Some(0.5),
         ..TrainerConfig::default()
-    };
+    }
+    .select_by(Every(2))
+    .on_non_finite(Rollback { max_retries: 2 });
     let mut whole = script();
     let (want, seen_whole) = run(&mut whole, &config);
     let want = want.unwrap();
@@ -363,9 +372,9 @@ fn the_best_so_far_is_scored_without_disturbing_the_run() {
     let config = TrainerConfig {
         iterations: 6,
         learning_rate: 0.1,
-        selection: Selection::Every(2),
         ..TrainerConfig::default()
-    };
+    }
+    .select_by(Every(2));
     let mut whole = script();
     run(&mut whole, &config).0.unwrap();
     let mut run = trainer::Run::new(script(), &config).unwrap();

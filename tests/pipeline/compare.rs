@@ -556,6 +556,28 @@ fn an_interrupted_ode_training_is_not_a_finished_trial() {
     assert!(format!("{err:#}").contains("interrupted"), "{err:#}");
 }
 
+/// An SDS-EF fit stopped by the same flag is an error too, after the epochs it ran: `lasa-bench`
+/// saves no trial for it.
+#[test]
+fn an_interrupted_sdsef_training_is_not_a_finished_trial() {
+    let bench = BenchShape::load(Shape::Line, Preprocessing::Project).unwrap();
+    let mut settings = tiny();
+    settings.sdsef.epochs = 50;
+    settings.sdsef_release.config.epochs = 50;
+    for method in [MethodKind::SdsEf, MethodKind::SdsEfRelease] {
+        // The flag turns on at its second poll, after the second epoch.
+        let polls = std::sync::atomic::AtomicUsize::new(0);
+        let stop = || polls.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1 >= 2;
+        let err =
+            run_method(&bench, method, Protocol::Reproduction, 0, &settings, &stop).unwrap_err();
+        let message = format!("{err:#}");
+        assert!(
+            message.contains("interrupted after 2 of 50 training epochs (not saved)"),
+            "{method:?}: {message}"
+        );
+    }
+}
+
 #[test]
 fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
     // Saved on 2026-12-18 with the settings of then (one attempt, no path part), in results/compare3.

@@ -29,8 +29,10 @@
 //! `torch.optim.Adam(weight_decay=…)` does), gradient-norm clipping to 0.1, full batch, up to
 //! 5000 epochs, early stop after 250 epochs without a lower loss, best parameters kept. The
 //! loop is the workspace's one trainer (`neural_field::trainer`) with these semantics as its
-//! configuration: the loss of every epoch selects (`Selection::StepLoss`), weight decay is
-//! `WeightDecay::L2`, and a non-finite step ends training (`NonFinite::Stop`).
+//! configuration: the loss of every epoch selects (`StepLoss`), weight decay is
+//! `WeightDecay::L2`, and a non-finite step ends training (`Stop`). An observer sees every
+//! epoch and can stop training (Ctrl-C, a Python callback): the fit then reports it
+//! ([`FitReport::stopped`]).
 //!
 //! **Gradients.** J_ψ(x) is carried as d forward tangents through every block on the tape
 //! (the coupling nets' input Jacobians are analytic: d sin(z) = cos(z) dz), the pull-back is a

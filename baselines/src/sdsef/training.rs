@@ -3,8 +3,8 @@
 use std::ops::ControlFlow;
 
 use neural_field::trainer::{
-    self, NonFinite, Objective, Score, Selection, TerminationReason, TrainError, TrainerConfig,
-    WeightDecay,
+    self, NonFiniteStart, Objective, Progress, StepLoss, Stop, TerminationReason, TrainError,
+    TrainerConfig, WeightDecay,
 };
 use neural_field::{Activation, LrSchedule, Matrix, NetParams, Tape, TrainingData, Var};
 use serde::{Deserialize, Serialize};
@@ -23,9 +23,22 @@ pub struct FitReport {
     pub best_loss: f64,
     /// The epoch whose parameters were kept.
     pub best_epoch: usize,
-    /// Why training stopped: `Iterations` when every epoch ran, `Patience`, `Budget`, or
-    /// `NonFinite` (a non-finite loss, gradient or update, as the release stops).
+    /// Epochs (Adam steps) run.
+    #[serde(default)]
+    pub epochs_run: usize,
+    /// Why training stopped: `Iterations` when every epoch ran, `Patience`, `Budget`,
+    /// `NonFinite` (a non-finite loss, gradient or update, as the release stops), or
+    /// `Interrupted` when the observer stopped it (see [`FitReport::stopped`]).
     pub termination: TerminationReason,
+}
+
+impl FitReport {
+    /// Whether the observer stopped training before its own end (every epoch, patience, the
+    /// budget or a non-finite step): the model is then the best of a shorter run than its
+    /// settings say.
+    pub fn stopped(&self) -> bool {
+        self.termination == TerminationReason::Interrupted
+    }
 }
 
 impl SdsEf {
@@ -201,13 +214,20 @@ impl SdsEf {
     /// The loop is `neural_field::trainer::train` configured with the release's semantics:
     /// full batch, the loss of every epoch as the criterion (patience in epochs), L2 weight
     /// decay in the gradient before clipping, and a non-finite step ends training.
+    /// `observer` is called after every epoch; `ControlFlow::Break(())` stops training after
+    /// that epoch, with the best parameters so far kept and the report's termination
+    /// `Interrupted` ([`FitReport::stopped`]).
     ///
     /// # Errors
     /// [`BaselineError::InvalidArgument`] for data of the wrong dimension (data is never empty:
     /// [`TrainingData`] refuses that on construction);
     /// [`BaselineError::Numerical`] if the initial loss is not finite. Later non-finite losses
     /// stop training (reported as [`TerminationReason::NonFinite`]).
-    pub fn train(&mut self, data: &TrainingData) -> Result<FitReport, BaselineError> {
+    pub fn train(
+        &mut self,
+        data: &TrainingData,
+        observer: impl FnMut(&Progress) -> ControlFlow<()>,
+    ) -> Result<FitReport, BaselineError> {
         let c = self.config;
         let config = TrainerConfig {
             iterations: c.epochs,
@@ -215,28 +235,25 @@ impl SdsEf {
             schedule: LrSchedule::Constant,
             grad_clip: Some(c.grad_clip),
             weight_decay: WeightDecay::L2(c.weight_decay),
-            selection: Selection::StepLoss,
+            selection: StepLoss,
             patience: Some(c.patience),
-            non_finite: NonFinite::Stop,
+            non_finite: Stop,
             budget_seconds: c.budget_seconds,
             average: None,
         };
         let mut problem = SdsEfObjective { model: self, data };
-        let report =
-            trainer::train(&mut problem, &config, |_| ControlFlow::Continue(())).map_err(|e| {
-                match e {
-                    TrainError::Objective(e) => e,
-                    TrainError::InvalidConfig(m) => BaselineError::InvalidConfig(m),
-                    TrainError::NonFiniteStart => {
-                        BaselineError::Numerical("initial loss or gradient is not finite".into())
-                    }
-                    TrainError::Diverged { .. } => unreachable!("the stop policy never rolls back"),
-                }
-            })?;
+        let report = trainer::train(&mut problem, &config, observer).map_err(|e| match e {
+            TrainError::Objective(e) => e,
+            TrainError::InvalidConfig(m) => BaselineError::InvalidConfig(m),
+            TrainError::NonFinite(NonFiniteStart) => {
+                BaselineError::Numerical("initial loss or gradient is not finite".into())
+            }
+        })?;
         Ok(FitReport {
             losses: report.history.iter().map(|&(_, l)| l).collect(),
             best_loss: report.best.criterion,
             best_epoch: report.best_iteration,
+            epochs_run: report.iterations_run,
             termination: report.termination,
         })
     }
@@ -268,10 +285,6 @@ impl Objective for SdsEfObjective<'_> {
             Err(e) => Err(e),
         }
     }
-
-    fn criterion(&mut self) -> Result<Score, BaselineError> {
-        unreachable!("SDS-EF selects by the loss of every step")
-    }
 }
 
 /// Smooth L1: ½ r²/β for |r| < β, |r| − ½β otherwise.
@@ -283,7 +296,8 @@ fn huber(r: f64, beta: f64) -> f64 {
     }
 }
 
-/// Builds a model with target `goal` and trains it on the demonstrations.
+/// Builds a model with target `goal` and trains it on the demonstrations; `observer` as in
+/// [`SdsEf::train`] (a stopped fit reports [`FitReport::stopped`]).
 ///
 /// # Errors
 /// As [`SdsEf::new`], [`training_data`] and [`SdsEf::train`].
@@ -292,9 +306,10 @@ pub fn fit_sdsef(
     dim: usize,
     goal: &[f64],
     config: &SdsEfConfig,
+    observer: impl FnMut(&Progress) -> ControlFlow<()>,
 ) -> Result<(SdsEf, FitReport), BaselineError> {
     let data = training_data(demos, dim)?;
     let mut model = SdsEf::new(dim, goal, config)?;
-    let report = model.train(&data)?;
+    let report = model.train(&data, observer)?;
     Ok((model, report))
 }

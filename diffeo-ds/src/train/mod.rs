@@ -20,7 +20,8 @@ use crate::trajectory::TrajectoryLoss;
 use crate::{DsError, RolloutConfig};
 pub use neural_field::LrSchedule;
 use neural_field::trainer::{
-    self, NonFinite, Objective, Score, Selection, TrainError, TrainerConfig, WeightDecay,
+    self, Diverged, Evaluate, Every, Objective, Rollback, Score, TrainError, TrainerConfig,
+    WeightDecay,
 };
 pub use neural_field::trainer::{Progress, TerminationReason};
 use rand::seq::SliceRandom;
@@ -200,16 +201,16 @@ impl TrainConfig {
     /// The settings of the loop, `neural_field::trainer::train`: the monitor every
     /// `eval_every` steps, decoupled weight decay, rollback with halving on non-finite steps,
     /// averaging as `average` says.
-    fn trainer_config(&self) -> TrainerConfig {
+    fn trainer_config(&self) -> TrainerConfig<Every, Rollback> {
         TrainerConfig {
             iterations: self.iterations,
             learning_rate: self.learning_rate,
             schedule: self.schedule,
             grad_clip: self.grad_clip,
             weight_decay: WeightDecay::Decoupled(self.weight_decay),
-            selection: Selection::Every(self.eval_every),
+            selection: Every(self.eval_every),
             patience: self.patience,
-            non_finite: NonFinite::Rollback {
+            non_finite: Rollback {
                 max_retries: self.max_retries,
             },
             budget_seconds: self.budget_seconds,
@@ -369,7 +370,7 @@ pub fn train(
 /// Successive halving over attempts uses it: each attempt trains a prefix, the best one by
 /// [`Session::with_best`] goes on.
 pub struct Session<'a, D: BorrowMut<DiffeoDs>> {
-    run: trainer::Run<DsObjective<'a, D>>,
+    run: trainer::Run<DsObjective<'a, D>, Rollback>,
 }
 
 impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
@@ -466,22 +467,19 @@ impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
 }
 
 /// The loop's error as the crate's.
-fn ds_error(e: TrainError<DsError>) -> DsError {
+fn ds_error(e: TrainError<DsError, Diverged>) -> DsError {
     match e {
         TrainError::Objective(e) => e,
-        TrainError::Diverged {
+        TrainError::NonFinite(Diverged {
             iteration,
             retries,
             learning_rate,
-        } => DsError::Diverged {
+        }) => DsError::Diverged {
             iteration,
             retries,
             learning_rate,
         },
         TrainError::InvalidConfig(m) => DsError::InvalidConfig(m),
-        TrainError::NonFiniteStart => {
-            unreachable!("the rollback policy never stops on a non-finite step")
-        }
     }
 }
 
@@ -559,7 +557,9 @@ impl<D: BorrowMut<DiffeoDs>> Objective for DsObjective<'_, D> {
             Err(e) => Err(e),
         }
     }
+}
 
+impl<D: BorrowMut<DiffeoDs>> Evaluate for DsObjective<'_, D> {
     fn criterion(&mut self) -> Result<Score, DsError> {
         let ds = self.ds.borrow_mut();
         ds.refresh_latent_target()?;
