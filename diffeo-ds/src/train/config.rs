@@ -2,7 +2,7 @@
 //! selects the kept parameters ([`Monitor`]), and the rest of [`TrainConfig`].
 
 use neural_field::LrSchedule;
-use neural_field::trainer::{NonFinite, Selection, TrainerConfig, WeightDecay};
+use neural_field::trainer::{Every, Rollback, TrainerConfig, WeightDecay};
 use serde::{Deserialize, Serialize};
 
 use crate::DsError;
@@ -172,16 +172,16 @@ impl TrainConfig {
     /// The settings of the loop, `neural_field::trainer::train`: the monitor every
     /// `eval_every` steps, decoupled weight decay, rollback with halving on non-finite steps,
     /// averaging as `average` says.
-    pub(super) fn trainer_config(&self) -> TrainerConfig {
+    pub(super) fn trainer_config(&self) -> TrainerConfig<Every, Rollback> {
         TrainerConfig {
             iterations: self.iterations,
             learning_rate: self.learning_rate,
             schedule: self.schedule,
             grad_clip: self.grad_clip,
             weight_decay: WeightDecay::Decoupled(self.weight_decay),
-            selection: Selection::Every(self.eval_every),
+            selection: Every(self.eval_every),
             patience: self.patience,
-            non_finite: NonFinite::Rollback {
+            non_finite: Rollback {
                 max_retries: self.max_retries,
             },
             budget_seconds: self.budget_seconds,

@@ -19,7 +19,7 @@ use crate::ds::{DiffeoDs, JacobianMode};
 use crate::{DsError, RolloutConfig};
 use lasa_data::{DemoSpan, TrainingData};
 pub use neural_field::LrSchedule;
-use neural_field::trainer::{self, Objective, Score, TrainError};
+use neural_field::trainer::{self, Diverged, Evaluate, Objective, Rollback, Score, TrainError};
 pub use neural_field::trainer::{Progress, TerminationReason};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
@@ -186,7 +186,7 @@ pub fn train(
 /// Successive halving over attempts uses it: each attempt trains a prefix, the best one by
 /// [`Session::with_best`] goes on.
 pub struct Session<'a, D: BorrowMut<DiffeoDs>> {
-    run: trainer::Run<DsObjective<'a, D>>,
+    run: trainer::Run<DsObjective<'a, D>, Rollback>,
 }
 
 impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
@@ -283,22 +283,19 @@ impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
 }
 
 /// The loop's error as the crate's.
-fn ds_error(e: TrainError<DsError>) -> DsError {
+fn ds_error(e: TrainError<DsError, Diverged>) -> DsError {
     match e {
         TrainError::Objective(e) => e,
-        TrainError::Diverged {
+        TrainError::NonFinite(Diverged {
             iteration,
             retries,
             learning_rate,
-        } => DsError::Diverged {
+        }) => DsError::Diverged {
             iteration,
             retries,
             learning_rate,
         },
         TrainError::InvalidConfig(m) => DsError::InvalidConfig(m),
-        TrainError::NonFiniteStart => {
-            unreachable!("the rollback policy never stops on a non-finite step")
-        }
     }
 }
 
@@ -376,7 +373,9 @@ impl<D: BorrowMut<DiffeoDs>> Objective for DsObjective<'_, D> {
             Err(e) => Err(e),
         }
     }
+}
 
+impl<D: BorrowMut<DiffeoDs>> Evaluate for DsObjective<'_, D> {
     fn criterion(&mut self) -> Result<Score, DsError> {
         let ds = self.ds.borrow_mut();
         ds.refresh_latent_target()?;
