@@ -53,7 +53,7 @@ def _started_actor(ray):
 class _Status:
     """Counts of the jobs, one line per finished job, and a status line on a terminal."""
 
-    def __init__(self, total: int, stream=sys.stderr):
+    def __init__(self, total: int, stream):
         self.total, self.done, self.failed = total, 0, 0
         self.stream = stream
         self.tty = stream.isatty()
@@ -94,12 +94,14 @@ def _connect(address: Optional[str]):
     return ray
 
 
-def run(argv: Sequence[str], address: Optional[str] = None, stream=sys.stderr) -> int:
+def run(argv: Sequence[str], address: Optional[str] = None, stream=None) -> int:
     """Runs the sweep of ``lasa-bench`` flags ``argv`` on the Ray cluster at ``address``
-    (``None``: a local instance, or the one this process already joined). Returns the exit
-    status: 0, or 1 if a job failed (the report then holds the others and lists it).
+    (``None``: a local instance, or the one this process already joined), with progress on
+    ``stream`` (standard error by default). Returns the exit status: 0, 1 if a job failed
+    (the report then holds the others and lists it), 130 if interrupted.
     """
     argv = list(argv)
+    stream = sys.stderr if stream is None else stream
     sweep = Sweep(argv)
     sweep.write_config()
     jobs = sweep.jobs()
@@ -118,6 +120,7 @@ def run(argv: Sequence[str], address: Optional[str] = None, stream=sys.stderr) -
     start = time.monotonic()
     if to_run:
         ray = _connect(address)
+        start = time.monotonic()  # the jobs' wall time, as lasa-bench's, without Ray's start
         task = ray.remote(_run_job)
         started = _started_actor(ray)
         pending = {}

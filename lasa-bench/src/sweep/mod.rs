@@ -181,8 +181,19 @@ impl Sweep {
         bench: &BenchShape,
         stop: &(dyn Fn() -> bool + Sync),
     ) -> Result<Trial> {
+        self.train_and_save(job, bench, stop)
+            .with_context(|| job.name())
+    }
+
+    /// [`run_job`](Self::run_job) without the job's name on its errors.
+    fn train_and_save(
+        &self,
+        job: &Job,
+        bench: &BenchShape,
+        stop: &(dyn Fn() -> bool + Sync),
+    ) -> Result<Trial> {
         if bench.shape != job.shape {
-            bail!("{}: the data given is {}'s", job.name(), bench.shape);
+            bail!("the data given is {}'s", bench.shape);
         }
         let run = compare::run_method(
             bench,
@@ -191,8 +202,7 @@ impl Sweep {
             job.seed,
             &self.settings,
             stop,
-        )
-        .with_context(|| job.name())?;
+        )?;
         let trial = Trial {
             protocol: job.protocol,
             method: job.method,
@@ -202,7 +212,8 @@ impl Sweep {
             run,
         };
         let dir = self.out.join("rollouts").join(job.protocol.name());
-        std::fs::create_dir_all(&dir)?;
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("cannot create {}", dir.display()))?;
         let eval = job.protocol.split(&bench.data)?.1;
         let demos: Vec<Vec<[f64; 2]>> = eval.demos.iter().map(|d| d.pos.clone()).collect();
         pipeline::rollouts_csv_of(&trial.run.eval_demos, &demos, &trial.run.repros).write(
