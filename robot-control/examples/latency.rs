@@ -10,6 +10,7 @@ use std::time::Instant;
 
 use robot_control::diffeo_ds::{Frame, JacobianMode};
 use robot_control::franka_kin::{Arm, READY_POSE, Tool};
+use robot_control::sim::SimulatedArm;
 use robot_control::{CommandMode, ControllerConfig};
 
 #[path = "../tests/common.rs"]
@@ -77,14 +78,14 @@ fn main() {
                     times[TICKS - 1]
                 );
             }
-            let mut sim = common::Sim::new(READY_POSE);
+            let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
             let mut times = Vec::with_capacity(TICKS);
             for _ in 0..TICKS {
                 let start = Instant::now();
-                let cmd = *controller.tick(&sim.q, None).expect("tick");
+                let cmd = *controller.tick(sim.q(), None).expect("tick");
                 times.push(start.elapsed().as_secs_f64() * 1e6);
                 if mode == CommandMode::JointVelocity {
-                    sim.apply(&arm, &cmd.joint_velocity, config.dt);
+                    sim.apply(&cmd.joint_velocity, config.dt);
                 }
             }
             times.sort_by(f64::total_cmp);

@@ -87,6 +87,18 @@ pub enum ControlError {
     /// The pose left the log map's domain or another pose map failed.
     #[error("pose state")]
     Pose(#[from] PoseError),
+    /// A simulated reach's start position has no IK solution (with the hand orientation held).
+    #[error("start {start:?} is not reachable")]
+    UnreachableStart {
+        /// The hand position asked for (m).
+        start: [f64; 3],
+        /// Why IK failed.
+        #[source]
+        source: KinError,
+    },
+    /// A simulated reach was given a demonstration without samples.
+    #[error("the demonstration has no samples")]
+    EmptyDemonstration,
     /// A computed command was not finite (never sent).
     #[error("the computed {what} is not finite; no command was produced")]
     NonFiniteCommand {

@@ -5,6 +5,7 @@ mod config;
 mod controller;
 mod error;
 mod limiter;
+pub mod sim;
 
 pub use config::{CommandMode, ControllerConfig, LimitMargins};
 pub use controller::{Command, Controller};

@@ -9,6 +9,7 @@ mod common;
 use robot_control::diffeo_ds::neural_field::Activation;
 use robot_control::diffeo_ds::{Frame, speed_network};
 use robot_control::franka_kin::{Arm, READY_POSE, Tool};
+use robot_control::sim::SimulatedArm;
 use robot_control::{CommandMode, ControllerConfig};
 
 #[global_allocator]
@@ -50,16 +51,16 @@ fn ticks_do_not_allocate() {
                 model.ds.speed_network().is_some()
             );
             let mut c = common::controller(model, frame, arm.clone(), config);
-            let mut sim = common::Sim::new(READY_POSE);
+            let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
             let before = allocations();
             for _ in 0..2_000 {
-                let cmd = *c.tick(&sim.q, None).unwrap();
+                let cmd = *c.tick(sim.q(), None).unwrap();
                 if mode == CommandMode::JointVelocity {
-                    sim.apply(&arm, &cmd.joint_velocity, config.dt);
+                    sim.apply(&cmd.joint_velocity, config.dt);
                 }
             }
             while !c.is_stopped() {
-                c.stop_tick(&sim.q).unwrap();
+                c.stop_tick(sim.q()).unwrap();
             }
             let during = allocations() - before;
             assert_eq!(

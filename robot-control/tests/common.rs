@@ -1,8 +1,6 @@
-//! Shared builders: random (untrained) models with pinned flows, and a kinematic simulation.
+//! Shared builders: random (untrained) models with pinned flows, and controllers of them.
 
 #![allow(dead_code)]
-// Joint loops index several arrays at once.
-#![allow(clippy::needless_range_loop)]
 
 use robot_control::diffeo_ds::neural_field::{Activation, Network, NetworkSpec};
 use robot_control::diffeo_ds::ode_solvers::Method;
@@ -11,7 +9,7 @@ use robot_control::diffeo_ds::{
     DiffeoDs, Flow, Frame, Integration, LatentDynamics, Normalization, SavedModel,
 };
 use robot_control::franka_kin::{Arm, JointVector};
-use robot_control::{Command, ControlError, Controller, ControllerConfig};
+use robot_control::{Controller, ControllerConfig};
 
 /// A seeded random MLP field of dimension `d` (`layers` × `width`).
 pub fn mlp(d: usize, layers: usize, width: usize, seed: u64) -> Network {
@@ -102,75 +100,6 @@ pub fn cartesian_model(
         .translation
         .vector;
     model(3, &[p.x, p.y, p.z], 0.5, 2.0, layers, width, seed)
-}
-
-/// Largest ratios of |q̇|, |q̈|, |q⃛| to the limits, and the smallest distance to a position
-/// limit, over a commanded sequence.
-#[derive(Debug, Default, Clone, Copy)]
-pub struct LimitReport {
-    pub velocity: f64,
-    pub acceleration: f64,
-    pub jerk: f64,
-    pub position_margin: f64,
-}
-
-/// A kinematic simulation at 1 kHz: q += q̇ dt with the commanded q̇ (joint mode), checking the
-/// limits of every command.
-pub struct Sim {
-    pub q: [f64; 7],
-    dq: [f64; 7],
-    ddq: [f64; 7],
-    pub report: LimitReport,
-}
-
-impl Sim {
-    pub fn new(q: [f64; 7]) -> Self {
-        Self {
-            q,
-            dq: [0.0; 7],
-            ddq: [0.0; 7],
-            report: LimitReport {
-                position_margin: f64::INFINITY,
-                ..LimitReport::default()
-            },
-        }
-    }
-
-    /// Applies one commanded joint velocity for `dt`.
-    pub fn apply(&mut self, arm: &Arm, dq: &[f64; 7], dt: f64) {
-        let lim = arm.limits();
-        for i in 0..7 {
-            let ddq = (dq[i] - self.dq[i]) / dt;
-            let jerk = (ddq - self.ddq[i]) / dt;
-            let r = &mut self.report;
-            r.velocity = r.velocity.max(dq[i].abs() / lim.dq_max[i]);
-            r.acceleration = r.acceleration.max(ddq.abs() / lim.ddq_max[i]);
-            r.jerk = r.jerk.max(jerk.abs() / lim.dddq_max[i]);
-            self.q[i] += dq[i] * dt;
-            r.position_margin = r
-                .position_margin
-                .min(self.q[i] - lim.q_min[i])
-                .min(lim.q_max[i] - self.q[i]);
-            self.dq[i] = dq[i];
-            self.ddq[i] = ddq;
-        }
-    }
-
-    /// Runs `ticks` ticks of `controller` in joint mode.
-    pub fn run(
-        &mut self,
-        controller: &mut Controller,
-        ticks: usize,
-    ) -> Result<Command, ControlError> {
-        let arm = controller.arm().clone();
-        let dt = controller.config().dt;
-        let mut last = Command::default();
-        for _ in 0..ticks {
-            last = *controller.tick(&self.q, None)?;
-            self.apply(&arm, &last.joint_velocity, dt);
-        }
-        Ok(last)
-    }
 }
 
 /// A controller of `model` in `frame` with `config`.

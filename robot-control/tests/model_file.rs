@@ -3,9 +3,10 @@
 
 use robot_control::diffeo_ds::{DataRecord, DataSource, SavedModel};
 use robot_control::franka_kin::{Arm, JointVector, READY_POSE, Tool, pose_distance};
+use robot_control::sim::SimulatedArm;
 use robot_control::{Controller, ControllerConfig};
 
-use crate::common::{Sim, pose_model};
+use crate::common::pose_model;
 
 #[test]
 fn a_saved_pose_model_drives_the_arm_from_its_file() {
@@ -27,12 +28,14 @@ fn a_saved_pose_model_drives_the_arm_from_its_file() {
     let loaded = SavedModel::load(&path).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
     let mut c = Controller::new(loaded, arm.clone(), ControllerConfig::default()).unwrap();
-    let mut sim = Sim::new(READY_POSE);
-    sim.run(&mut c, 8_000).unwrap();
+    let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
+    sim.drive(&mut c, 8_000).unwrap();
     let target = arm
         .forward_kinematics(&JointVector::from(q_target))
         .unwrap();
-    let reached = arm.forward_kinematics(&JointVector::from(sim.q)).unwrap();
+    let reached = arm
+        .forward_kinematics(&JointVector::from(*sim.q()))
+        .unwrap();
     let (dp, dr) = pose_distance(&reached, &target);
     assert!(dp <= 1e-3 && dr <= 0.01, "ended {dp} m, {dr} rad away");
 }

@@ -6,9 +6,10 @@
 use nalgebra::{Matrix6, Vector6};
 use robot_control::diffeo_ds::Frame;
 use robot_control::franka_kin::{Arm, JointVector, READY_POSE, RobotModel, Tool, pose_distance};
+use robot_control::sim::{LimitReport, SimulatedArm};
 use robot_control::{CommandMode, ControllerConfig};
 
-use crate::common::{LimitReport, Sim, cartesian_model, controller, joint_model, pose_model};
+use crate::common::{cartesian_model, controller, joint_model, pose_model};
 
 /// Targets: the ready pose moved joint by joint (all inside both arms' limits).
 const OFFSETS: [[f64; 7]; 3] = [
@@ -50,12 +51,14 @@ fn a_pose_model_converges_in_joint_mode_within_the_limits() {
             let (model, frame) = pose_model(&arm, &q_target, 2, 16, k as u64);
             let config = ControllerConfig::default();
             let mut c = controller(model, frame, arm.clone(), config);
-            let mut sim = Sim::new(READY_POSE);
-            let last = sim.run(&mut c, 10_000).unwrap();
+            let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
+            let last = sim.drive(&mut c, 10_000).unwrap();
             let target = arm
                 .forward_kinematics(&JointVector::from(q_target))
                 .unwrap();
-            let reached = arm.forward_kinematics(&JointVector::from(sim.q)).unwrap();
+            let reached = arm
+                .forward_kinematics(&JointVector::from(*sim.q()))
+                .unwrap();
             let (dp, dr) = pose_distance(&reached, &target);
             let what = format!("{model_kind:?} target {k}");
             assert!(
@@ -65,7 +68,7 @@ fn a_pose_model_converges_in_joint_mode_within_the_limits() {
             // The controller's own errors agree with the independent FK check.
             assert!((last.position_error - dp).abs() < 1e-4, "{what}");
             assert!((last.orientation_error - dr).abs() < 1e-3, "{what}");
-            assert_limits(&sim.report, &config, &what);
+            assert_limits(sim.report(), &config, &what);
         }
     }
 }
@@ -81,9 +84,11 @@ fn a_cartesian_model_converges_and_holds_the_start_orientation() {
         let model = cartesian_model(&arm, &q_target, 2, 16, 10 + k as u64);
         let config = ControllerConfig::default();
         let mut c = controller(model, Frame::Cartesian, arm.clone(), config);
-        let mut sim = Sim::new(READY_POSE);
-        sim.run(&mut c, 8_000).unwrap();
-        let reached = arm.forward_kinematics(&JointVector::from(sim.q)).unwrap();
+        let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
+        sim.drive(&mut c, 8_000).unwrap();
+        let reached = arm
+            .forward_kinematics(&JointVector::from(*sim.q()))
+            .unwrap();
         let target = arm
             .forward_kinematics(&JointVector::from(q_target))
             .unwrap();
@@ -91,7 +96,7 @@ fn a_cartesian_model_converges_and_holds_the_start_orientation() {
         let (_, held) = pose_distance(&reached, &start);
         assert!(dp <= 1e-3, "target {k}: ended {dp} m away");
         assert!(held <= 0.01, "target {k}: orientation drifted {held} rad");
-        assert_limits(&sim.report, &config, &format!("target {k}"));
+        assert_limits(sim.report(), &config, &format!("target {k}"));
     }
 }
 
@@ -153,8 +158,8 @@ fn the_stop_ramp_decelerates_to_rest_within_the_limits() {
     let (model, frame) = pose_model(&arm, &offset(1), 2, 16, 7);
     let config = ControllerConfig::default();
     let mut c = controller(model, frame, arm.clone(), config);
-    let mut sim = Sim::new(READY_POSE);
-    let moving = sim.run(&mut c, 300).unwrap();
+    let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
+    let moving = sim.drive(&mut c, 300).unwrap();
     let speed = moving
         .joint_velocity
         .iter()
@@ -163,15 +168,15 @@ fn the_stop_ramp_decelerates_to_rest_within_the_limits() {
     assert!(speed > 0.05, "the arm should be moving: {moving:?}");
     let mut ticks = 0;
     while !c.is_stopped() {
-        let cmd = *c.stop_tick(&sim.q).unwrap();
-        sim.apply(&arm, &cmd.joint_velocity, config.dt);
+        let cmd = *c.stop_tick(sim.q()).unwrap();
+        sim.apply(&cmd.joint_velocity, config.dt);
         ticks += 1;
         assert!(ticks < 2_000, "no stop after {ticks} ticks");
     }
     assert!(c.command().joint_velocity.iter().all(|v| v.abs() < 1e-12));
     // From ≈ 0.1–1 rad/s at ≥ 0.9 × 7.5 rad/s² at most a few hundred ticks.
     assert!(ticks <= 400, "{ticks} ticks to stop from {speed} rad/s");
-    assert_limits(&sim.report, &config, "stop");
+    assert_limits(sim.report(), &config, "stop");
 }
 
 #[test]
@@ -245,10 +250,10 @@ fn a_joint_space_model_converges_within_the_limits() {
             let model = joint_model(&q_target, 2, 16, 30 + k as u64);
             let config = ControllerConfig::default();
             let mut c = controller(model, Frame::Joint, arm.clone(), config);
-            let mut sim = Sim::new(READY_POSE);
-            let last = sim.run(&mut c, 8_000).unwrap();
+            let mut sim = SimulatedArm::new(*arm.limits(), READY_POSE);
+            let last = sim.drive(&mut c, 8_000).unwrap();
             let worst = (0..7)
-                .map(|i| (sim.q[i] - q_target[i]).abs())
+                .map(|i| (sim.q()[i] - q_target[i]).abs())
                 .fold(0.0, f64::max);
             let what = format!("{model_kind:?} target {k}");
             assert!(worst <= 1e-4, "{what}: a joint ended {worst} rad away");
@@ -256,7 +261,7 @@ fn a_joint_space_model_converges_within_the_limits() {
                 last.position_error <= 1e-3 && last.orientation_error <= 0.01,
                 "{what}"
             );
-            assert_limits(&sim.report, &config, &what);
+            assert_limits(sim.report(), &config, &what);
         }
     }
 }
