@@ -6,7 +6,7 @@
 //! - [`jacobian`]: the variational Jacobian against the inverse of the reverse-mode Jacobian
 //!   of the inverse flow, eigenvalues, eigenvectors and time (Fig. 4).
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
@@ -177,34 +177,66 @@ pub fn solvers(net: &Network, xs: &[f64], steps: usize, rtol: f64, atol: f64) ->
 /// An invalid width or step count, or a failed flow.
 pub fn architectures(xs: &[f64], width: usize, steps: usize, seed: u64) -> Result<Vec<Row>> {
     let archs = [
-        (
-            "FC-3",
-            Architecture::Mlp {
-                hidden_layers: 3,
-                width,
-            },
-        ),
-        ("ResNet-8", Architecture::ResNet { blocks: 8, width }),
-        ("ResNet-LN", Architecture::ResNetLn { blocks: 8, width }),
+        Architecture::Mlp {
+            hidden_layers: 3,
+            width,
+        },
+        Architecture::ResNet { blocks: 8, width },
+        Architecture::ResNetLn { blocks: 8, width },
     ];
-    let mut rows = Vec::new();
-    for (label, arch) in archs {
-        let flow = rk4_flow(random_net(arch, seed)?, steps)?;
-        let r = reconstruction(&flow, xs)?;
-        let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0])?;
-        let t = Instant::now();
-        ds.velocities(xs, JacobianMode::Tangent)?;
-        let f_secs = t.elapsed().as_secs_f64() / (xs.len() / 2) as f64;
-        rows.push(Row {
-            name: label.into(),
-            setting: format!("width {width}, rk4 × {steps} steps, random init"),
-            mean_error: r.mean,
-            max_error: r.max,
-            seconds_per_point: r.seconds_per_point,
-            seconds_per_f: Some(f_secs),
-        });
+    let setting = format!("width {width}, rk4 × {steps} steps, random init");
+    archs
+        .into_iter()
+        .map(|arch| architecture_row(random_net(arch, seed)?, setting.clone(), xs, steps))
+        .collect()
+}
+
+/// The architecture ablation on trained fields: one row per 2-D model file, its own network
+/// by RK4 with `steps` steps.
+///
+/// # Errors
+/// An unreadable model file, a model that is not 2-D, a failed flow.
+pub fn trained_architectures(models: &[PathBuf], xs: &[f64], steps: usize) -> Result<Vec<Row>> {
+    models
+        .iter()
+        .map(|path| {
+            let (net, _) = field(Some(path), 0, 0)?;
+            let setting = format!("trained ({}), rk4 × {steps} steps", path.display());
+            architecture_row(net, setting, xs, steps)
+        })
+        .collect()
+}
+
+/// One row of the architecture ablation: `net`'s round trip and the time of f(x) in tangent
+/// mode, named by its architecture.
+fn architecture_row(net: Network, setting: String, xs: &[f64], steps: usize) -> Result<Row> {
+    let name = architecture_name(net.spec().architecture);
+    let flow = rk4_flow(net, steps)?;
+    let r = reconstruction(&flow, xs)?;
+    let ds = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0, 0.0])?;
+    let t = Instant::now();
+    ds.velocities(xs, JacobianMode::Tangent)?;
+    let f_secs = t.elapsed().as_secs_f64() / (xs.len() / 2) as f64;
+    Ok(Row {
+        name,
+        setting,
+        mean_error: r.mean,
+        max_error: r.max,
+        seconds_per_point: r.seconds_per_point,
+        seconds_per_f: Some(f_secs),
+    })
+}
+
+/// The paper's name of an architecture: FC-3, ResNet-8, ResNet-LN-8, with the width.
+fn architecture_name(arch: Architecture) -> String {
+    match arch {
+        Architecture::Mlp {
+            hidden_layers,
+            width,
+        } => format!("FC-{hidden_layers} × {width}"),
+        Architecture::ResNet { blocks, width } => format!("ResNet-{blocks} × {width}"),
+        Architecture::ResNetLn { blocks, width } => format!("ResNet-LN-{blocks} × {width}"),
     }
-    Ok(rows)
 }
 
 /// The solver or architecture rows as `table.csv`.

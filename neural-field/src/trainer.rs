@@ -347,31 +347,29 @@ pub enum TrainError<E, F> {
 impl<S, N> TrainerConfig<S, N> {
     /// The same settings with another selection.
     pub fn select_by<T>(self, selection: T) -> TrainerConfig<T, N> {
-        TrainerConfig {
-            iterations: self.iterations,
-            learning_rate: self.learning_rate,
-            schedule: self.schedule,
-            grad_clip: self.grad_clip,
-            weight_decay: self.weight_decay,
-            selection,
-            patience: self.patience,
-            non_finite: self.non_finite,
-            budget_seconds: self.budget_seconds,
-            average: self.average,
-        }
+        self.map(|_| selection, |n| n)
     }
 
     /// The same settings with another non-finite policy.
     pub fn on_non_finite<T>(self, non_finite: T) -> TrainerConfig<S, T> {
+        self.map(|s| s, |_| non_finite)
+    }
+
+    /// The same settings with the selection and the non-finite policy mapped.
+    fn map<T, U>(
+        self,
+        selection: impl FnOnce(S) -> T,
+        non_finite: impl FnOnce(N) -> U,
+    ) -> TrainerConfig<T, U> {
         TrainerConfig {
             iterations: self.iterations,
             learning_rate: self.learning_rate,
             schedule: self.schedule,
             grad_clip: self.grad_clip,
             weight_decay: self.weight_decay,
-            selection: self.selection,
+            selection: selection(self.selection),
             patience: self.patience,
-            non_finite,
+            non_finite: non_finite(self.non_finite),
             budget_seconds: self.budget_seconds,
             average: self.average,
         }

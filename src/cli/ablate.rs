@@ -16,7 +16,8 @@ use super::train::prepare_out_dir;
 pub enum Which {
     /// Reconstruction error ‖φ⁻¹(φ(x)) − x‖ and time for every solver (Fig. 1–2).
     Solvers,
-    /// FC-3, ResNet-8 and ResNet-LN: reconstruction error and inference time (Fig. 3).
+    /// FC-3, ResNet-8 and ResNet-LN: reconstruction error and inference time (Fig. 3); random
+    /// networks, or the fields of the models given (`--model` once per model).
     Arch,
     /// Variational vs autograd Jacobian: eigenvalue/eigenvector discrepancy and time (Fig. 4).
     Jacobian,
@@ -28,9 +29,10 @@ pub struct AblateArgs {
     /// solvers, arch or jacobian.
     #[arg(value_enum)]
     which: Which,
-    /// Use this trained model's field (default: a seeded random field).
+    /// Use this trained model's field (default: a seeded random field); `arch` takes one
+    /// `--model` per architecture compared.
     #[arg(long)]
-    model: Option<PathBuf>,
+    model: Vec<PathBuf>,
     /// Number of random query points in [−0.5, 0.5]².
     #[arg(long, default_value_t = 200)]
     points: usize,
@@ -69,8 +71,15 @@ pub fn run(args: &AblateArgs) -> Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("runs/ablate-{name}")));
     prepare_out_dir(&out)?;
+    if args.model.len() > 1 && !matches!(args.which, Which::Arch) {
+        anyhow::bail!("`ablate {name}` takes at most one --model");
+    }
     let xs = ablation::query_points(args.points, args.seed);
-    let (base_net, field_desc) = ablation::field(args.model.as_deref(), args.width, args.seed)?;
+    let (base_net, field_desc) = ablation::field(
+        args.model.first().map(PathBuf::as_path),
+        args.width,
+        args.seed,
+    )?;
     match args.which {
         Which::Solvers => {
             let rows = ablation::solvers(&base_net, &xs, args.steps, args.rtol, args.atol)?;
@@ -84,14 +93,18 @@ pub fn run(args: &AblateArgs) -> Result<()> {
             )?;
         }
         Which::Arch => {
-            let rows = ablation::architectures(&xs, args.width, args.steps, args.seed)?;
-            write_rows(&out, "random networks (seeded)", args.points, &rows)?;
+            let (rows, fields, title) = if args.model.is_empty() {
+                let rows = ablation::architectures(&xs, args.width, args.steps, args.seed)?;
+                let title = format!("random networks, width {}", args.width);
+                (rows, "random networks (seeded)", title)
+            } else {
+                let rows = ablation::trained_architectures(&args.model, &xs, args.steps)?;
+                (rows, "trained fields", "trained fields".to_string())
+            };
+            write_rows(&out, fields, args.points, &rows)?;
             write_scatter(
                 &out,
-                format!(
-                    "Architecture ablation (width {}, rk4 × {})",
-                    args.width, args.steps
-                ),
+                format!("Architecture ablation ({title}, rk4 × {})", args.steps),
                 "inference time per point, f(x) tangent mode (s)",
                 &rows,
                 |r| r.seconds_per_f.unwrap_or(r.seconds_per_point),

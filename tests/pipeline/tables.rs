@@ -100,3 +100,69 @@ fn lasa_bench_tables_parse() {
         parse(f);
     }
 }
+
+/// `ablate arch --model A --model B`: one row per trained field, named by its own
+/// architecture, each flow inverting itself (the round trip is small for RK4 × 10).
+#[test]
+fn the_architecture_ablation_runs_on_trained_fields() {
+    let dir = scratch("ablate-trained");
+    let resnet = dir.join("resnet");
+    let out = run(&[
+        "train",
+        "--shape",
+        "Sshape",
+        "--iters",
+        "2",
+        "--attempts",
+        "1",
+        "--architecture",
+        "resnet-ln",
+        "--layers",
+        "2",
+        "--width",
+        "8",
+        "--out",
+        resnet.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let mlp = crate::trained().join("model.json");
+    let table = dir.join("table");
+    let out = run(&[
+        "ablate",
+        "arch",
+        "--points",
+        "20",
+        "--model",
+        mlp.to_str().unwrap(),
+        "--model",
+        resnet.join("model.json").to_str().unwrap(),
+        "--out",
+        table.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_, rows) = parse(&table.join("table.csv"));
+    let names: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(names, ["FC-3 × 64", "ResNet-LN-2 × 8"]);
+    for r in &rows {
+        let (mean, max): (f64, f64) = (r[2].parse().unwrap(), r[3].parse().unwrap());
+        assert!(mean.is_finite() && mean <= max && max < 1e-3, "{r:?}");
+    }
+    // One model is what `solvers` and `jacobian` take.
+    let two = run(&[
+        "ablate",
+        "solvers",
+        "--model",
+        mlp.to_str().unwrap(),
+        "--model",
+        mlp.to_str().unwrap(),
+    ]);
+    assert!(!two.status.success());
+}
