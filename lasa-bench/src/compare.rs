@@ -522,128 +522,211 @@ pub fn run_method(
         Protocol::Reproduction => (0..eval.demos.len()).collect(),
         Protocol::Generalisation => (GENERALISATION_TRAIN..bench.data.demos.len()).collect(),
     };
-    let mut nonfinite_at = None;
-    let mut restarts = 0;
-    let mut monitor_history = Vec::new();
-    let started = Instant::now();
-    let fitted = || started.elapsed().as_secs_f64();
-    let (repros, final_loss, fit_seconds) = match method {
-        MethodKind::Ode => {
-            let mut ode = settings.ode.clone();
-            ode.seed = seed;
-            let sets = pipeline::training_sets(&train, &ode)?;
-            let (ds, report) = pipeline::train_ds(&sets, &bench.goal, &ode, |_, _| {
-                if stop() {
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            })?;
-            // A stopped training is not a finished trial: scoring and saving it would let a
-            // resumed benchmark reuse a model trained for fewer steps than its settings say.
-            if report.termination == TerminationReason::Interrupted {
-                bail!(
-                    "interrupted after {} of {} training steps (not saved)",
-                    report.iterations_run,
-                    ode.iterations
-                );
-            }
-            let fit_seconds = fitted();
-            restarts = report.attempt;
-            monitor_history = report.history.clone();
-            let repros = eval
-                .demos
-                .iter()
-                .map(|d| pipeline::rollout_2d(&ds, d.pos[0], d.dt, d.pos.len() - 1))
-                .collect::<Result<Vec<_>>>()?;
-            (repros, Some(report.final_train_loss), fit_seconds)
-        }
-        MethodKind::SdsEf | MethodKind::SdsEfRelease => {
-            let (own, data) = match method {
-                MethodKind::SdsEf => (
-                    settings.sdsef,
-                    train.subsample_to(settings.sdsef_points_per_demo)?,
-                ),
-                _ => (
-                    settings.sdsef_release.config,
-                    settings.sdsef_release.training_data(&train)?,
-                ),
-            };
-            let (xs, vs) = data.training_pairs_flat();
-            let demos = [Demonstration::new(&xs, &vs, train.dt)];
-            let config = SdsEfConfig { seed, ..own };
-            let (model, report) = baselines::fit_sdsef(&demos, 2, &bench.goal, &config, |_| {
-                if stop() {
-                    ControlFlow::Break(())
-                } else {
-                    ControlFlow::Continue(())
-                }
-            })
-            .context("training SDS-EF")?;
-            // As for the ODE method: a stopped fit is not saved as a finished trial.
-            if report.stopped() {
-                bail!(
-                    "interrupted after {} of {} training epochs (not saved)",
-                    report.epochs_run,
-                    config.epochs
-                );
-            }
-            let fit_seconds = fitted();
-            nonfinite_at =
-                (report.termination == TerminationReason::NonFinite).then_some(report.losses.len());
-            let repros = eval
-                .demos
-                .iter()
-                .map(|d| Ok(pairs(&model.rollout(&d.pos[0], d.dt, d.pos.len() - 1)?)))
-                .collect::<Result<Vec<_>>>()?;
-            (repros, Some(report.best_loss), fit_seconds)
-        }
-        MethodKind::Dmp => {
-            let flat: Vec<(Vec<f64>, Vec<f64>)> = train
-                .demos
-                .iter()
-                .map(|d| (d.pos_flat(), d.vel_flat()))
-                .collect();
-            let demos: Vec<Demonstration<'_>> = flat
-                .iter()
-                .zip(&train.demos)
-                .map(|((p, v), d)| Demonstration::new(p, v, d.dt))
-                .collect();
-            let set = baselines::fit_dmps(&demos, 2, &settings.dmp).context("fitting DMPs")?;
-            let fit_seconds = fitted();
-            let repros = eval
-                .demos
-                .iter()
-                .enumerate()
-                .map(|(n, d)| {
-                    let (start, steps) = (&d.pos[0], d.pos.len() - 1);
-                    let path = match protocol {
-                        // Each demonstration's own DMP.
-                        Protocol::Reproduction => set.dmps()[n].rollout(start, d.dt, steps)?,
-                        // The DMP whose start is nearest, re-targeted to this start.
-                        Protocol::Generalisation => set.rollout(start, d.dt, steps)?,
-                    };
-                    Ok(pairs(&path))
-                })
-                .collect::<Result<Vec<_>>>()?;
-            (repros, None, fit_seconds)
-        }
+    let input = FitInput {
+        train: &train,
+        eval: &eval,
+        goal: &bench.goal,
+        protocol,
+        seed,
+        settings,
+        stop,
     };
+    let fitted = method.fit_and_roll_out(&input)?;
     let per_demo = eval
         .demos
         .iter()
-        .zip(&repros)
+        .zip(&fitted.repros)
         .map(|(d, r)| DemoMetrics::score(&d.pos, r))
         .collect::<Result<Vec<_>>>()?;
     Ok(MethodRun {
         eval_demos,
         mean: DemoMetrics::mean(&per_demo),
         per_demo,
-        fit_seconds,
-        final_loss,
-        nonfinite_at,
-        restarts,
-        monitor_history,
+        fit_seconds: fitted.fit_seconds,
+        final_loss: fitted.final_loss,
+        nonfinite_at: fitted.nonfinite_at,
+        restarts: fitted.restarts,
+        monitor_history: fitted.monitor_history,
+        repros: fitted.repros,
+    })
+}
+
+/// What a method is fitted on and rolled out from ([`run_method`]).
+struct FitInput<'a> {
+    /// The training demonstrations.
+    train: &'a ShapeData,
+    /// The scored demonstrations: one rollout from each one's start, with its dt and length.
+    eval: &'a ShapeData,
+    /// The equilibrium x*.
+    goal: &'a [f64; 2],
+    /// The protocol (DMP picks its rolled-out DMP by it).
+    protocol: Protocol,
+    /// The trial's seed.
+    seed: u64,
+    /// The settings of every method.
+    settings: &'a CompareSettings,
+    /// Polled between training steps: true stops the training.
+    stop: &'a (dyn Fn() -> bool + Sync),
+}
+
+impl FitInput<'_> {
+    /// The training loops' callback verdict: break when `stop` says so.
+    fn poll(&self) -> ControlFlow<()> {
+        if (self.stop)() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    }
+}
+
+/// A fitted method's rollouts and what its fit reported ([`MethodRun`] has the same fields).
+#[derive(Debug, Default)]
+struct Fitted {
+    /// One rollout per scored demonstration.
+    repros: Vec<Vec<[f64; 2]>>,
+    /// Loss of the returned parameters, if the method has one.
+    final_loss: Option<f64>,
+    /// Fitting wall-clock seconds, rollouts excluded.
+    fit_seconds: f64,
+    /// SDS-EF: the step of a non-finite loss.
+    nonfinite_at: Option<usize>,
+    /// ODE method: attempts before the kept one.
+    restarts: usize,
+    /// ODE method: the monitored criterion of the kept attempt.
+    monitor_history: Vec<(usize, f64)>,
+}
+
+impl MethodKind {
+    /// Fits this method on `input.train` and rolls it out from the starts of `input.eval`.
+    fn fit_and_roll_out(self, input: &FitInput<'_>) -> Result<Fitted> {
+        match self {
+            MethodKind::Ode => fit_ode(input),
+            MethodKind::SdsEfRelease => fit_sdsef(input, true),
+            MethodKind::SdsEf => fit_sdsef(input, false),
+            MethodKind::Dmp => fit_dmp(input),
+        }
+    }
+}
+
+/// The ODE method: `settings.ode` with the trial's seed, Euler rollouts of the learnt field.
+fn fit_ode(input: &FitInput<'_>) -> Result<Fitted> {
+    let started = Instant::now();
+    let mut ode = input.settings.ode.clone();
+    ode.seed = input.seed;
+    let sets = pipeline::training_sets(input.train, &ode)?;
+    let (ds, report) = pipeline::train_ds(&sets, input.goal, &ode, |_, _| input.poll())?;
+    // A stopped training is not a finished trial: scoring and saving it would let a
+    // resumed benchmark reuse a model trained for fewer steps than its settings say.
+    if report.termination == TerminationReason::Interrupted {
+        bail!(
+            "interrupted after {} of {} training steps (not saved)",
+            report.iterations_run,
+            ode.iterations
+        );
+    }
+    let fit_seconds = started.elapsed().as_secs_f64();
+    let repros = input
+        .eval
+        .demos
+        .iter()
+        .map(|d| pipeline::rollout_2d(&ds, d.pos[0], d.dt, d.pos.len() - 1))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Fitted {
         repros,
+        final_loss: Some(report.final_train_loss),
+        fit_seconds,
+        restarts: report.attempt,
+        monitor_history: report.history,
+        ..Fitted::default()
+    })
+}
+
+/// SDS-EF at the release's strength (`release`) or with the `--sdsef-*` settings, trained on
+/// all training pairs as one demonstration.
+fn fit_sdsef(input: &FitInput<'_>, release: bool) -> Result<Fitted> {
+    let started = Instant::now();
+    let (settings, train) = (input.settings, input.train);
+    let (own, data) = if release {
+        (
+            settings.sdsef_release.config,
+            settings.sdsef_release.training_data(train)?,
+        )
+    } else {
+        (
+            settings.sdsef,
+            train.subsample_to(settings.sdsef_points_per_demo)?,
+        )
+    };
+    let (xs, vs) = data.training_pairs_flat();
+    let demos = [Demonstration::new(&xs, &vs, train.dt)];
+    let config = SdsEfConfig {
+        seed: input.seed,
+        ..own
+    };
+    let (model, report) = baselines::fit_sdsef(&demos, 2, input.goal, &config, |_| input.poll())
+        .context("training SDS-EF")?;
+    // As for the ODE method: a stopped fit is not saved as a finished trial.
+    if report.stopped() {
+        bail!(
+            "interrupted after {} of {} training epochs (not saved)",
+            report.epochs_run,
+            config.epochs
+        );
+    }
+    let fit_seconds = started.elapsed().as_secs_f64();
+    let repros = input
+        .eval
+        .demos
+        .iter()
+        .map(|d| Ok(pairs(&model.rollout(&d.pos[0], d.dt, d.pos.len() - 1)?)))
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Fitted {
+        repros,
+        final_loss: Some(report.best_loss),
+        fit_seconds,
+        nonfinite_at: (report.termination == TerminationReason::NonFinite)
+            .then_some(report.losses.len()),
+        ..Fitted::default()
+    })
+}
+
+/// DMP: one per training demonstration at full resolution; under reproduction each scored
+/// demonstration rolls out its own, under generalisation the one whose start is nearest.
+fn fit_dmp(input: &FitInput<'_>) -> Result<Fitted> {
+    let started = Instant::now();
+    let flat: Vec<(Vec<f64>, Vec<f64>)> = input
+        .train
+        .demos
+        .iter()
+        .map(|d| (d.pos_flat(), d.vel_flat()))
+        .collect();
+    let demos: Vec<Demonstration<'_>> = flat
+        .iter()
+        .zip(&input.train.demos)
+        .map(|((p, v), d)| Demonstration::new(p, v, d.dt))
+        .collect();
+    let set = baselines::fit_dmps(&demos, 2, &input.settings.dmp).context("fitting DMPs")?;
+    let fit_seconds = started.elapsed().as_secs_f64();
+    let repros = input
+        .eval
+        .demos
+        .iter()
+        .enumerate()
+        .map(|(n, d)| {
+            let (start, steps) = (&d.pos[0], d.pos.len() - 1);
+            let path = match input.protocol {
+                // Each demonstration's own DMP.
+                Protocol::Reproduction => set.dmps()[n].rollout(start, d.dt, steps)?,
+                // The DMP whose start is nearest, re-targeted to this start.
+                Protocol::Generalisation => set.rollout(start, d.dt, steps)?,
+            };
+            Ok(pairs(&path))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Fitted {
+        repros,
+        fit_seconds,
+        ..Fitted::default()
     })
 }

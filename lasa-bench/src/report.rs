@@ -94,64 +94,113 @@ pub fn protocol_table(
     methods: &[MethodKind],
     trials: &[Trial],
 ) -> String {
-    let of = |m: MethodKind| of(trials, protocol, m);
-    let mut md = format!(
-        "\n## {} protocol\n\n{}.\n\n| shape |",
-        capitalise(protocol.name()),
-        protocol.description()
-    );
-    for (metric, _) in METRICS {
-        for m in methods {
-            let _ = write!(md, " {metric} {} |", m.label());
-        }
+    let section = Section {
+        protocol,
+        shapes,
+        methods,
+        trials,
+    };
+    let mut md = section.header();
+    md.push_str(&section.shape_rows());
+    md.push_str(&section.all_shapes_row());
+    if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
+        md.push_str(&section.ode_vs_baselines());
     }
-    md.push_str("\n|---|");
-    md.push_str(&"---|".repeat(METRICS.len() * methods.len()));
-    md.push('\n');
-    let shape_mean = |m: MethodKind, shape: Shape, f: Metric| -> Vec<f64> {
-        of(m)
+    md.push_str(&section.fit_times());
+    md
+}
+
+/// What one protocol's section of `table.md` is written from ([`protocol_table`]).
+struct Section<'a> {
+    protocol: Protocol,
+    shapes: &'a [Shape],
+    methods: &'a [MethodKind],
+    trials: &'a [Trial],
+}
+
+impl Section<'_> {
+    /// The trials of `method` under this protocol.
+    fn of(&self, method: MethodKind) -> Vec<&Trial> {
+        of(self.trials, self.protocol, method)
+    }
+
+    /// `f` of the mean of every trial of `method` on `shape`, one value per seed.
+    fn shape_mean(&self, method: MethodKind, shape: Shape, f: Metric) -> Vec<f64> {
+        self.of(method)
             .iter()
             .filter(|t| t.shape == shape.name())
             .map(|t| f(&t.run.mean))
             .collect()
-    };
-    for &shape in shapes {
-        let _ = write!(md, "| {} |", shape.name());
-        for (_, f) in METRICS {
-            for &m in methods {
-                let _ = write!(md, " {} |", cell(&shape_mean(m, shape, f)));
-            }
-        }
-        md.push('\n');
     }
-    // Overall: each shape's mean over its seeds, then the mean ± std of those over the shapes;
-    // with several seeds, also the std over seeds of the all-shape mean.
-    let per_shape = |m: MethodKind, among: &[Shape], f: Metric| -> Vec<f64> {
+
+    /// Each shape's mean over its seeds of `f` of `method`, for the shapes `among` that it ran.
+    fn per_shape(&self, method: MethodKind, among: &[Shape], f: Metric) -> Vec<f64> {
         among
             .iter()
-            .map(|&s| shape_mean(m, s, f))
+            .map(|&s| self.shape_mean(method, s, f))
             .filter(|v| !v.is_empty())
             .map(|v| mean_std(&v).0)
             .collect()
-    };
-    let _ = write!(md, "| **all {} shapes** |", shapes.len());
-    for (_, f) in METRICS {
-        for &m in methods {
-            let (mean, std) = mean_std(&per_shape(m, shapes, f));
-            let _ = write!(md, " **{mean:.2e}** ± {std:.1e}");
-            if let Some(spread) = seed_spread(&of(m), shapes.len(), f) {
-                let _ = write!(md, " (seeds ± {spread:.1e})");
-            }
-            md.push_str(" |");
-        }
     }
-    md.push_str(
-        "\n\nThe last row: the mean over the shapes of each shape's mean over its seeds, ± the \
-         std over the shapes; with several seeds, in brackets, the std over the seeds of the \
-         all-shape mean (seeds that completed every shape).\n\n",
-    );
-    if methods.contains(&MethodKind::Ode) && methods.len() > 1 {
+
+    /// The section's title, its description and the table's header lines.
+    fn header(&self) -> String {
+        let mut md = format!(
+            "\n## {} protocol\n\n{}.\n\n| shape |",
+            capitalise(self.protocol.name()),
+            self.protocol.description()
+        );
+        for (metric, _) in METRICS {
+            for m in self.methods {
+                let _ = write!(md, " {metric} {} |", m.label());
+            }
+        }
+        md.push_str("\n|---|");
+        md.push_str(&"---|".repeat(METRICS.len() * self.methods.len()));
+        md.push('\n');
+        md
+    }
+
+    /// One row per shape: every metric of every method over the seeds.
+    fn shape_rows(&self) -> String {
+        let mut md = String::new();
+        for &shape in self.shapes {
+            let _ = write!(md, "| {} |", shape.name());
+            for (_, f) in METRICS {
+                for &m in self.methods {
+                    let _ = write!(md, " {} |", cell(&self.shape_mean(m, shape, f)));
+                }
+            }
+            md.push('\n');
+        }
+        md
+    }
+
+    /// The overall row and its note: each shape's mean over its seeds, then the mean ± std of
+    /// those over the shapes; with several seeds, also the std over seeds of the all-shape mean.
+    fn all_shapes_row(&self) -> String {
+        let mut md = format!("| **all {} shapes** |", self.shapes.len());
+        for (_, f) in METRICS {
+            for &m in self.methods {
+                let (mean, std) = mean_std(&self.per_shape(m, self.shapes, f));
+                let _ = write!(md, " **{mean:.2e}** ± {std:.1e}");
+                if let Some(spread) = seed_spread(&self.of(m), self.shapes.len(), f) {
+                    let _ = write!(md, " (seeds ± {spread:.1e})");
+                }
+                md.push_str(" |");
+            }
+        }
         md.push_str(
+            "\n\nThe last row: the mean over the shapes of each shape's mean over its seeds, ± \
+             the std over the shapes; with several seeds, in brackets, the std over the seeds \
+             of the all-shape mean (seeds that completed every shape).\n\n",
+        );
+        md
+    }
+
+    /// The "ODE vs" table: its explanation, header and one row per baseline.
+    fn ode_vs_baselines(&self) -> String {
+        let mut md = String::from(
             "Relative change of the ODE method's overall mean against each baseline, \
              (ODE − baseline) / baseline, over the shapes both completed, each shape's mean \
              taken over its seeds (negative: ODE lower, i.e. better), on how many of those \
@@ -165,47 +214,62 @@ pub fn protocol_table(
         md.push_str("\n|---|");
         md.push_str(&"---|".repeat(METRICS.len()));
         md.push('\n');
-        for &b in methods.iter().filter(|&&m| m != MethodKind::Ode) {
-            let _ = write!(md, "| {} |", b.label());
-            let ran = |m: MethodKind, s: Shape| of(m).iter().any(|t| t.shape == s.name());
-            let both: Vec<Shape> = shapes
-                .iter()
-                .copied()
-                .filter(|&s| ran(MethodKind::Ode, s) && ran(b, s))
-                .collect();
-            for (_, f) in METRICS {
-                let ours = per_shape(MethodKind::Ode, &both, f);
-                let theirs = per_shape(b, &both, f);
-                let wins = ours.iter().zip(&theirs).filter(|(o, t)| o < t).count();
-                let (o, t) = (mean_std(&ours).0, mean_std(&theirs).0);
-                let ratios: Vec<f64> = ours.iter().zip(&theirs).map(|(o, t)| o / t).collect();
-                let median = quartiles(&ratios).map_or(f64::NAN, |q| q[2]);
-                let _ = write!(
-                    md,
-                    " {:+.1} % (lower on {wins}/{}; median ratio {median:.2}) |",
-                    100.0 * (o - t) / t,
-                    both.len()
-                );
-            }
-            md.push('\n');
+        for &b in self.methods.iter().filter(|&&m| m != MethodKind::Ode) {
+            md.push_str(&self.ode_vs_row(b));
         }
         md.push('\n');
+        md
     }
-    md.push_str("Fit time per shape and trial (training only, rollouts excluded):");
-    for &m in methods {
-        let secs: Vec<f64> = of(m).iter().map(|t| t.run.fit_seconds).collect();
-        let (mean, std) = mean_std(&secs);
-        let total: f64 = secs.iter().sum();
-        let _ = write!(
-            md,
-            " {} {mean:.3} ± {std:.3} s over {} trials (total {total:.0} s);",
-            m.label(),
-            secs.len()
-        );
+
+    /// The row of `baseline` in the "ODE vs" table, over the shapes both methods ran: per
+    /// metric the relative change of the means, the shapes where ODE is lower and the median
+    /// ratio.
+    fn ode_vs_row(&self, baseline: MethodKind) -> String {
+        let mut md = format!("| {} |", baseline.label());
+        let ran = |m: MethodKind, s: Shape| self.of(m).iter().any(|t| t.shape == s.name());
+        let both: Vec<Shape> = self
+            .shapes
+            .iter()
+            .copied()
+            .filter(|&s| ran(MethodKind::Ode, s) && ran(baseline, s))
+            .collect();
+        for (_, f) in METRICS {
+            let ours = self.per_shape(MethodKind::Ode, &both, f);
+            let theirs = self.per_shape(baseline, &both, f);
+            let wins = ours.iter().zip(&theirs).filter(|(o, t)| o < t).count();
+            let (o, t) = (mean_std(&ours).0, mean_std(&theirs).0);
+            let ratios: Vec<f64> = ours.iter().zip(&theirs).map(|(o, t)| o / t).collect();
+            let median = quartiles(&ratios).map_or(f64::NAN, |q| q[2]);
+            let _ = write!(
+                md,
+                " {:+.1} % (lower on {wins}/{}; median ratio {median:.2}) |",
+                100.0 * (o - t) / t,
+                both.len()
+            );
+        }
+        md.push('\n');
+        md
     }
-    md.pop();
-    md.push_str(".\n");
-    md
+
+    /// The line of fit times: mean ± std and total per method.
+    fn fit_times(&self) -> String {
+        let mut md =
+            String::from("Fit time per shape and trial (training only, rollouts excluded):");
+        for &m in self.methods {
+            let secs: Vec<f64> = self.of(m).iter().map(|t| t.run.fit_seconds).collect();
+            let (mean, std) = mean_std(&secs);
+            let total: f64 = secs.iter().sum();
+            let _ = write!(
+                md,
+                " {} {mean:.3} ± {std:.3} s over {} trials (total {total:.0} s);",
+                m.label(),
+                secs.len()
+            );
+        }
+        md.pop();
+        md.push_str(".\n");
+        md
+    }
 }
 
 /// The missing jobs grouped by protocol, method and seed, in order of first appearance:
