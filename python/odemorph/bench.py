@@ -200,8 +200,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ours, rest = parser.parse_known_args(argv)
     try:
         return run(rest, ours.ray)
-    except ValueError as e:
+    except ValueError as e:  # a bad flag or setting: clap's or the library's message
         print(str(e).rstrip(), file=sys.stderr)
+        return 2
+    except ConnectionError as e:  # no Ray cluster at --ray ADDRESS
+        print(f"error: --ray {ours.ray}: {e}", file=sys.stderr)
         return 2
 
 
