@@ -456,8 +456,13 @@ pub fn trial_key(method: MethodKind, settings: &CompareSettings, pre: Preprocess
 /// part, and the weight 0 trains them again bit for bit (checked on Sshape seed 0 of
 /// `results/compare3`: the same monitor history to the last digit).
 pub fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let trial: Trial = serde_json::from_str(&text).ok()?;
+    trial_from_json(&std::fs::read(path).ok()?, key)
+}
+
+/// The trial of a trial file's contents `json` if it was run with `key`, as [`load_trial`]
+/// reads it (none for contents that are not a trial).
+pub fn trial_from_json(json: &[u8], key: &str) -> Option<Trial> {
+    let trial: Trial = serde_json::from_slice(json).ok()?;
     same_settings(&trial.key, key).then_some(trial)
 }
 

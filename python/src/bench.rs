@@ -136,10 +136,12 @@ impl Sweep {
             .map_err(errors::pipeline)
     }
 
-    /// The job's saved trial with this sweep's settings, as its figures, or `None`.
+    /// The job's saved trial with this sweep's settings, as its figures, or `None`; from
+    /// `trials/` or `trials.tar.xz`. Raises `ValueError` for an archive that cannot be read.
     fn saved<'py>(&self, py: Python<'py>, job: JobTuple) -> PyResult<Option<Bound<'py, PyDict>>> {
         let job = self.job(&job)?;
         py.detach(|| self.plan.saved(&job))
+            .map_err(errors::pipeline)?
             .map(|trial| figures(py, &job, &trial))
             .transpose()
     }
@@ -184,8 +186,8 @@ impl Sweep {
                 .jobs()
                 .iter()
                 .filter(|j| !not_run.contains(j))
-                .filter_map(|j| self.plan.saved(j))
-                .collect();
+                .filter_map(|j| self.plan.saved(j).transpose())
+                .collect::<anyhow::Result<_>>()?;
             self.plan.write_report(&trials, &failures, &not_run, wall)
         })
         .map_err(errors::pipeline)

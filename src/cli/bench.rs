@@ -18,6 +18,10 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let sweep = args.sweep()?;
     prepare_out_dir(&sweep.out)?;
     sweep.write_config()?;
+    if args.resume || args.report_only {
+        // A trials archive that cannot be read fails the run here, not every job.
+        sweep.read_archives()?;
+    }
     progress::install_ctrlc();
 
     let benches: Vec<BenchShape> = sweep
@@ -37,6 +41,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             // Saved trials are read only when they may be reused.
             let found = (args.resume || args.report_only)
                 .then(|| sweep.saved(job))
+                .transpose()?
                 .flatten();
             let trial = match found {
                 Some(trial) => trial,

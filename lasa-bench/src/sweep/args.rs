@@ -65,8 +65,9 @@ pub struct SweepArgs {
     /// Output directory.
     #[arg(long, default_value = "runs/lasa-bench")]
     pub out: PathBuf,
-    /// Reuse the trials already saved in `OUT/trials/` that were run with the same settings
-    /// (an interrupted or partly failed benchmark goes on where it stopped).
+    /// Reuse the trials already saved in `OUT/trials/` (or `OUT/trials.tar.xz`) that were run
+    /// with the same settings (an interrupted or partly failed benchmark goes on where it
+    /// stopped).
     #[arg(long)]
     pub resume: bool,
     /// Train nothing: write the tables and plots from the trials saved in `OUT/trials/` with
@@ -74,9 +75,10 @@ pub struct SweepArgs {
     /// made in several sittings or output directories; implies `--resume`).
     #[arg(long)]
     pub report_only: bool,
-    /// Other output directories whose saved trials (`DIR/trials/`) are reused, read-only, for
-    /// jobs that have none in `OUT/trials/` with the same settings: e.g. the ODE method's seeds
-    /// from one run beside a baseline run in another (`--reuse-from results/compare3`).
+    /// Other output directories whose saved trials (`DIR/trials/`, or else the archive
+    /// `DIR/trials.tar.xz`, read in place) are reused, read-only, for jobs that have none in
+    /// `OUT/trials/` with the same settings: e.g. the ODE method's seeds from one run beside a
+    /// baseline run in another (`--reuse-from results/compare3`, no unpacking needed).
     #[arg(long, value_delimiter = ',')]
     pub reuse_from: Vec<PathBuf>,
     /// The ODE method's training settings (`odemorph train`'s flags).

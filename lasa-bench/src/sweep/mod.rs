@@ -7,7 +7,11 @@
 //! job, written atomically, keyed by the settings that change its bits), `rollouts/<protocol>/
 //! <shape>-<method>-seed<s>.csv`, and the report: `table.md`, `per_demo.csv`, `trials.json` and
 //! one box plot per protocol.
+//!
+//! A directory whose trials are kept as one archive, `trials.tar.xz` with members
+//! `trials/<job>.json` (as `results/` keeps them), is read in place: see [`Sweep::saved`].
 
+mod archive;
 mod args;
 
 use std::path::PathBuf;
@@ -21,6 +25,7 @@ use crate::compare::{
     self, BenchShape, CompareSettings, Job, MethodKind, Preprocessing, Protocol, Trial,
 };
 use crate::{plot, report};
+use archive::Archives;
 
 pub use args::{ShapeList, SweepArgs, parse_shape_list};
 
@@ -44,6 +49,8 @@ pub struct Sweep {
     pub settings: CompareSettings,
     /// Other output directories whose trials with the same key are reused, read-only.
     pub reuse_from: Vec<PathBuf>,
+    /// The `trials.tar.xz` of the output and reuse directories, each read once.
+    archives: Archives,
 }
 
 impl Sweep {
@@ -79,6 +86,7 @@ impl Sweep {
             preprocessing,
             settings,
             reuse_from: Vec::new(),
+            archives: Archives::default(),
         })
     }
 
@@ -158,13 +166,41 @@ impl Sweep {
     }
 
     /// The job's saved trial with this sweep's key, from the output directory or else from the
-    /// [`reuse_from`](Self::reuse_from) directories; none if no file holds one.
-    pub fn saved(&self, job: &Job) -> Option<Trial> {
+    /// [`reuse_from`](Self::reuse_from) directories; none if none holds one. In each directory
+    /// the trial is the file `trials/<job>.json` or, if there is no such file, the member of
+    /// that name of the archive `trials.tar.xz` (read on first use, once per sweep).
+    ///
+    /// # Errors
+    /// An archive consulted that exists but cannot be read (not xz, truncated, not tar).
+    pub fn saved(&self, job: &Job) -> Result<Option<Trial>> {
         let key = self.trial_key(job);
         let file = format!("{}.json", job.name());
-        std::iter::once(self.trial_path(job))
-            .chain(self.reuse_from.iter().map(|d| d.join("trials").join(&file)))
-            .find_map(|path| compare::load_trial(&path, &key))
+        for dir in std::iter::once(&self.out).chain(&self.reuse_from) {
+            let path = dir.join("trials").join(&file);
+            let trial = if path.exists() {
+                compare::load_trial(&path, &key)
+            } else {
+                self.archives
+                    .member(dir, &file)?
+                    .and_then(|json| compare::trial_from_json(&json, &key))
+            };
+            if trial.is_some() {
+                return Ok(trial);
+            }
+        }
+        Ok(None)
+    }
+
+    /// Reads the archives [`saved`](Self::saved) may consult now, so that one that cannot be
+    /// read fails before any job rather than every job.
+    ///
+    /// # Errors
+    /// An archive that exists but cannot be read.
+    pub fn read_archives(&self) -> Result<()> {
+        for dir in std::iter::once(&self.out).chain(&self.reuse_from) {
+            self.archives.load(dir)?;
+        }
+        Ok(())
     }
 
     /// Trains and scores `job` on `bench` (its shape, loaded with this sweep's
