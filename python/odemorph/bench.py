@@ -76,13 +76,6 @@ class _Status:
             self.stream.flush()
 
 
-def _describe(figures: dict) -> str:
-    return (
-        f"{figures['name']}: MSE {figures['mse']:.3e} SEA {figures['sea']:.3e} "
-        f"({figures['fit_seconds']:.1f} s)"
-    )
-
-
 def _connect(address: Optional[str]):
     import ray
 
@@ -112,7 +105,7 @@ def run(argv: Sequence[str], address: Optional[str] = None, stream=None) -> int:
         saved = sweep.saved(job) if reuse else None
         if saved is not None:
             status.done += 1
-            status.line(f"{_describe(saved)} [saved]", 0)
+            status.line(f"{saved['summary']} [saved]", 0)
         elif sweep.report_only:
             not_run.append(job)
         else:
@@ -145,7 +138,7 @@ def run(argv: Sequence[str], address: Optional[str] = None, stream=None) -> int:
                 for ref in finished:
                     job = pending.pop(ref)
                     try:
-                        text = _describe(ray.get(ref))
+                        text = ray.get(ref)["summary"]
                         status.done += 1
                     except Exception as e:  # the job's own error: report it, go on
                         name, message = sweep.name(job), _cause(e)

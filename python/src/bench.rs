@@ -57,10 +57,12 @@ impl Sweep {
     }
 }
 
-/// A trial's figures as a dict: `name`, `mse`, `sea`, `fit_seconds`.
+/// A trial's figures as a dict: `name`, `mse`, `sea`, `fit_seconds`, and `summary`, the line
+/// `lasa-bench` prints for the job.
 fn figures<'py>(py: Python<'py>, job: &Job, trial: &Trial) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("name", job.name())?;
+    d.set_item("summary", Plan::summary(job, trial))?;
     d.set_item("mse", trial.run.mean.mse)?;
     d.set_item("sea", trial.run.mean.sea)?;
     d.set_item("fit_seconds", trial.run.fit_seconds)?;

@@ -7,7 +7,7 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use lasa_bench::compare::{BenchShape, Job, Trial};
-use lasa_bench::sweep::SweepArgs;
+use lasa_bench::sweep::{Sweep, SweepArgs};
 use learn::progress;
 use rayon::prelude::*;
 
@@ -54,15 +54,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
             };
             let mut d = done.lock().unwrap_or_else(|e| e.into_inner());
             *d += 1;
-            eprintln!(
-                "[{}/{}] {}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
-                *d,
-                total,
-                job.name(),
-                trial.run.mean.mse,
-                trial.run.mean.sea,
-                trial.run.fit_seconds
-            );
+            eprintln!("[{}/{total}] {}", *d, Sweep::summary(job, &trial));
             Ok(Ok(trial))
         })
         .collect();

@@ -112,15 +112,24 @@ impl Sweep {
     }
 
     /// The threads `job` trains on, and so the CPUs a scheduler gives it: the ODE method's
-    /// `threads` (the gradient's shards with one attempt; with several, at most that many
-    /// attempts side by side, each on one thread), one for the baselines.
+    /// ([`pipeline::threads_in_use`]), one for the baselines.
     pub fn threads(&self, job: &Job) -> usize {
-        let ode = &self.settings.ode;
         match job.method {
-            MethodKind::Ode if ode.attempts > 1 => ode.threads.clamp(1, ode.attempts),
-            MethodKind::Ode => ode.threads,
+            MethodKind::Ode => pipeline::threads_in_use(&self.settings.ode),
             MethodKind::SdsEfRelease | MethodKind::SdsEf | MethodKind::Dmp => 1,
         }
+    }
+
+    /// The line that reports a finished job: its name, MSE, SEA and training time.
+    pub fn summary(job: &Job, trial: &Trial) -> String {
+        let m = &trial.run.mean;
+        format!(
+            "{}: MSE {:.3e} SEA {:.3e} ({:.1} s)",
+            job.name(),
+            m.mse,
+            m.sea,
+            trial.run.fit_seconds
+        )
     }
 
     /// Writes `config.toml` (every setting, the ODE method's as the TOML `train --config`

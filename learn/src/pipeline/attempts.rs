@@ -227,6 +227,15 @@ fn attempt_scores(
     Ok(Some((error, score)))
 }
 
+/// The threads a run of `settings` keeps busy, and so the CPUs to give it: its attempts side by
+/// side, one thread each, or with one attempt at a time that attempt's `threads`.
+pub fn threads_in_use(settings: &TrainSettings) -> usize {
+    match attempts_side_by_side(settings) {
+        1 => settings.threads,
+        side_by_side => side_by_side,
+    }
+}
+
 /// How many attempts of a run train at the same time: `threads` of them (at most `attempts`)
 /// when a run has more than one attempt, else one (which then uses every thread itself).
 fn attempts_side_by_side(settings: &TrainSettings) -> usize {

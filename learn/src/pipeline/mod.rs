@@ -16,7 +16,7 @@ use lasa_data::Shape;
 use crate::demos::Demonstrations;
 use crate::settings::TrainSettings;
 
-pub use attempts::{attempt_seed, train_ds};
+pub use attempts::{attempt_seed, threads_in_use, train_ds};
 pub use data::{
     ShapeSet, TrainingSets, demos_data, load_project_data, set_data, training_sets,
     training_sets_of,
