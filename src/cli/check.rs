@@ -200,106 +200,136 @@ struct Report {
     seconds: f64,
 }
 
-/// Runs `odemorph check`.
-pub fn run(args: &CheckArgs) -> Result<()> {
-    for (name, v) in [
-        ("--half-width", args.half_width),
-        ("--tolerance", args.tolerance),
-        ("--dt", args.dt),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            bail!("{name} must be a finite number > 0, got {v}");
+impl StepperArg {
+    fn stepper(self) -> TimeStepper {
+        match self {
+            Self::Euler => TimeStepper::Euler,
+            Self::Rk4 => TimeStepper::Rk4,
         }
     }
-    if let Some(r) = args.far.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
-        bail!("--far radii must be finite numbers > 0, got {r}");
+
+    fn name(self) -> &'static str {
+        match self {
+            Self::Euler => "euler",
+            Self::Rk4 => "rk4",
+        }
     }
-    if args.starts == 0 || args.max_steps == 0 {
-        bail!("--starts and --max-steps must be at least 1");
+}
+
+impl CheckArgs {
+    /// Refuses values out of range, naming the flag.
+    fn validate(&self) -> Result<()> {
+        for (name, v) in [
+            ("--half-width", self.half_width),
+            ("--tolerance", self.tolerance),
+            ("--dt", self.dt),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("{name} must be a finite number > 0, got {v}");
+            }
+        }
+        if let Some(r) = self.far.iter().find(|r| !(r.is_finite() && **r > 0.0)) {
+            bail!("--far radii must be finite numbers > 0, got {r}");
+        }
+        if self.starts == 0 || self.max_steps == 0 {
+            bail!("--starts and --max-steps must be at least 1");
+        }
+        if self.mode == JacobianMode::Autograd {
+            bail!(
+                "--mode autograd has no batched rollout; use variational, tangent or backward-jacobian"
+            );
+        }
+        Ok(())
     }
-    let mode = args.mode;
-    if mode == JacobianMode::Autograd {
-        bail!(
-            "--mode autograd has no batched rollout; use variational, tangent or backward-jacobian"
-        );
+
+    /// The rollouts' settings.
+    fn rollout_config(&self) -> RolloutConfig {
+        RolloutConfig {
+            stepper: self.stepper.stepper(),
+            dt: self.dt,
+            steps: self.max_steps,
+            stop_radius: Some(self.tolerance),
+            mode: self.mode,
+        }
     }
+}
+
+/// The system checked: the model's, or the one moved to `--goal`.
+struct Checked<'a> {
+    ds: &'a diffeo_ds::DiffeoDs,
+    moved: Option<MovedGoal<'a>>,
+    config: RolloutConfig,
+}
+
+impl Checked<'_> {
+    /// Its equilibrium.
+    fn target(&self) -> Vec<f64> {
+        self.moved
+            .as_ref()
+            .map_or_else(|| self.ds.target().to_vec(), |m| m.goal().to_vec())
+    }
+
+    /// The rollouts from `starts` (`n × d` row-major), in lockstep batches on rayon's pool.
+    fn paths(&self, starts: &[f64]) -> Result<Vec<PathCheck>> {
+        let d = self.ds.dim();
+        let parts: Vec<Vec<PathCheck>> = starts
+            .par_chunks(CHUNK * d)
+            .map(|part| match &self.moved {
+                Some(m) => m.check_paths(part, &self.config, CHUNK),
+                None => diffeo_ds::check_paths(self.ds, part, &self.config, CHUNK),
+            })
+            .collect::<Result<_, _>>()?;
+        Ok(parts.into_iter().flatten().collect())
+    }
+}
+
+/// `n` starts at distance `radius` from `target` in random directions (`n × d` row-major).
+fn far_starts(rng: &mut SplitMix64, target: &[f64], radius: f64, n: usize) -> Vec<f64> {
+    let d = target.len();
+    let mut far = Vec::with_capacity(n * d);
+    for _ in 0..n {
+        let dir: Vec<f64> = (0..d).map(|_| rng.symmetric()).collect();
+        let norm = dir.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-12);
+        far.extend(dir.iter().zip(target).map(|(u, t)| t + radius * u / norm));
+    }
+    far
+}
+
+/// Runs `odemorph check`.
+pub fn run(args: &CheckArgs) -> Result<()> {
+    args.validate()?;
     let clock = Instant::now();
     let model = SavedModel::load(&args.model)?;
     let ds = &model.ds;
     let d = ds.dim();
-    let moved = match &args.goal {
-        Some(goal) => Some(MovedGoal::new(ds, goal_in_model_units(&model, goal)?)?),
-        None => None,
-    };
-    let target = moved
-        .as_ref()
-        .map_or_else(|| ds.target().to_vec(), |m| m.goal().to_vec());
-    let config = RolloutConfig {
-        stepper: match args.stepper {
-            StepperArg::Euler => TimeStepper::Euler,
-            StepperArg::Rk4 => TimeStepper::Rk4,
+    let checked = Checked {
+        ds,
+        moved: match &args.goal {
+            Some(goal) => Some(MovedGoal::new(ds, goal_in_model_units(&model, goal)?)?),
+            None => None,
         },
-        dt: args.dt,
-        steps: args.max_steps,
-        stop_radius: Some(args.tolerance),
-        mode,
+        config: args.rollout_config(),
     };
+    let target = checked.target();
     let mut rng = SplitMix64::new(args.seed);
     let starts: Vec<f64> = (0..args.starts * d)
         .map(|i| target[i % d] + args.half_width * rng.symmetric())
         .collect();
-    let check = |starts: &[f64]| -> Result<Vec<PathCheck>> {
-        let parts: Vec<Vec<PathCheck>> = starts
-            .par_chunks(CHUNK * d)
-            .map(|part| match &moved {
-                Some(m) => m.check_paths(part, &config, CHUNK),
-                None => diffeo_ds::check_paths(ds, part, &config, CHUNK),
-            })
-            .collect::<Result<_, _>>()?;
-        Ok(parts.into_iter().flatten().collect())
-    };
-    let random_paths = check(&starts)?;
-    let pose_log_domain = match &model.data {
-        Some(diffeo_ds::DataRecord {
-            frame: diffeo_ds::Frame::Pose { .. },
-            ..
-        }) => {
-            // A pose goal moves the position only (see `goal_in_model_units`), so V's sublevel
-            // sets and the log map's domain move with it: the original system's figures hold.
-            let original: Vec<f64> = match &moved {
-                Some(m) => starts
-                    .chunks_exact(d)
-                    .flat_map(|x| m.to_original(x))
-                    .collect(),
-                None => starts.clone(),
-            };
-            let mut domain = pose_domain(&model, &original, &random_paths, args)?;
-            if let Some(m) = &moved {
-                // Report the position box around the moved goal, in metres.
-                let scale = model.normalization.as_ref().map_or(1.0, |n| n.scale);
-                for (i, side) in domain.position_box.iter_mut().enumerate() {
-                    let shift = scale * (m.goal()[i] - ds.target()[i]);
-                    side.iter_mut().for_each(|b| *b += shift);
-                }
-            }
-            Some(domain)
-        }
-        _ => None,
-    };
+    let random_paths = checked.paths(&starts)?;
+    let pose_log_domain =
+        pose_log_domain(&model, checked.moved.as_ref(), &starts, &random_paths, args)?;
     let random_starts = Group::of(&random_paths);
-    let mut far_away = Vec::new();
-    for &radius in &args.far {
-        let mut far = Vec::with_capacity(args.far_starts * d);
-        for _ in 0..args.far_starts {
-            let dir: Vec<f64> = (0..d).map(|_| rng.symmetric()).collect();
-            let n = dir.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-12);
-            far.extend(dir.iter().zip(&target).map(|(u, t)| t + radius * u / n));
-        }
-        far_away.push(FarGroup {
-            radius,
-            group: Group::of(&check(&far)?),
-        });
-    }
+    let far_away = args
+        .far
+        .iter()
+        .map(|&radius| {
+            let far = far_starts(&mut rng, &target, radius, args.far_starts);
+            Ok(FarGroup {
+                radius,
+                group: Group::of(&checked.paths(&far)?),
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
     let r = &random_starts;
     let passed = r.converged == r.starts
         && r.lyapunov_decreasing == r.starts
@@ -311,17 +341,14 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         model: args.model.display().to_string(),
         dim: d,
         seed: args.seed,
-        stepper: match args.stepper {
-            StepperArg::Euler => "euler",
-            StepperArg::Rk4 => "rk4",
-        },
+        stepper: args.stepper.name(),
         dt: args.dt,
         max_steps: args.max_steps,
         tolerance: args.tolerance,
-        mode: mode.name(),
+        mode: args.mode.name(),
         box_half_width: args.half_width,
-        goal: target.clone(),
-        moved_goal: moved.is_some(),
+        goal: target,
+        moved_goal: checked.moved.is_some(),
         random_starts,
         pose_log_domain,
         far_away,
@@ -333,6 +360,46 @@ pub fn run(args: &CheckArgs) -> Result<()> {
         bail!("check failed: see the JSON report on stdout");
     }
     Ok(())
+}
+
+/// For a pose model, its sublevel set inside the log map's domain ([`pose_domain`]) for the box
+/// of `starts`, reported around the moved goal if there is one; none for other models.
+fn pose_log_domain(
+    model: &SavedModel,
+    moved: Option<&MovedGoal>,
+    starts: &[f64],
+    random_paths: &[PathCheck],
+    args: &CheckArgs,
+) -> Result<Option<PoseDomain>> {
+    if !matches!(
+        &model.data,
+        Some(DataRecord {
+            frame: Frame::Pose { .. },
+            ..
+        })
+    ) {
+        return Ok(None);
+    }
+    // A pose goal moves the position only (see `goal_in_model_units`), so V's sublevel sets and
+    // the log map's domain move with it: the original system's figures hold.
+    let d = model.ds.dim();
+    let original: Vec<f64> = match moved {
+        Some(m) => starts
+            .chunks_exact(d)
+            .flat_map(|x| m.to_original(x))
+            .collect(),
+        None => starts.to_vec(),
+    };
+    let mut domain = pose_domain(model, &original, random_paths, args)?;
+    if let Some(m) = moved {
+        // Report the position box around the moved goal, in metres.
+        let scale = model.normalization.as_ref().map_or(1.0, |n| n.scale);
+        for (i, side) in domain.position_box.iter_mut().enumerate() {
+            let shift = scale * (m.goal()[i] - model.ds.target()[i]);
+            side.iter_mut().for_each(|b| *b += shift);
+        }
+    }
+    Ok(Some(domain))
 }
 
 /// The pose model's sublevel set inside the log domain, for the box of starts' positions, and
