@@ -451,10 +451,7 @@ pub fn trial_key(method: MethodKind, settings: &CompareSettings, pre: Preprocess
 }
 
 /// The trial saved at `path` if it was run with `key` (unreadable or stale files give none:
-/// they are recomputed). A key saved before the trajectory term's path part had a key of its
-/// own matches the same settings with `trajectory_path_weight = 0`: those runs had no path
-/// part, and the weight 0 trains them again bit for bit (checked on Sshape seed 0 of
-/// `results/compare3`: the same monitor history to the last digit).
+/// they are recomputed), by [`same_settings`].
 pub fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
     trial_from_json(&std::fs::read(path).ok()?, key)
 }
@@ -463,16 +460,52 @@ pub fn load_trial(path: &std::path::Path, key: &str) -> Option<Trial> {
 /// reads it (none for contents that are not a trial).
 pub fn trial_from_json(json: &[u8], key: &str) -> Option<Trial> {
     let trial: Trial = serde_json::from_slice(json).ok()?;
-    same_settings(&trial.key, key).then_some(trial)
+    same_settings(trial.method, &trial.key, key).then_some(trial)
 }
 
-/// The line of a key with the path part off; keys saved before it existed lack it.
-const NO_PATH_PART: &str = "\ntrajectory_path_weight = 0.0\n";
+/// The preprocessing and the method's own part of a [`trial_key`].
+fn key_parts(key: &str) -> Option<(&str, &str)> {
+    key.strip_prefix("preprocessing = ")?.split_once("; ")
+}
+
+/// The ODE settings of a saved key's own part, read as a config file is (flat keys saved before
+/// the settings had sections read as the same settings). A key saved before the trajectory
+/// term's path part had a key of its own stands for `trajectory.path_weight = 0`: those runs
+/// had no path part, and the weight 0 trains them again bit for bit (checked on Sshape seed 0
+/// of `results/compare3`: the same monitor history to the last digit).
+///
+/// # Errors
+/// Text that is not settings.
+pub fn saved_ode_settings(own: &str) -> Result<TrainSettings> {
+    let mut settings = TrainSettings::from_toml(own)?;
+    if learn::settings::Overrides::from_toml(own)?
+        .get("trajectory.path_weight")?
+        .is_none()
+    {
+        settings.trajectory.path_weight = 0.0;
+    }
+    Ok(settings)
+}
 
 /// Whether a saved trial's key stands for the settings of `key` ([`load_trial`]): the same
-/// key, or the same without the path-part line at weight 0.
-fn same_settings(saved: &str, key: &str) -> bool {
-    saved == key || saved == key.replacen(NO_PATH_PART, "\n", 1)
+/// preprocessing and, for the ODE method, the same settings as [`saved_ode_settings`] reads
+/// them (so a key saved as flat TOML matches the sectioned key of the same settings); for the
+/// others, the same text.
+pub fn same_settings(method: MethodKind, saved: &str, key: &str) -> bool {
+    if saved == key {
+        return true;
+    }
+    if method != MethodKind::Ode {
+        return false;
+    }
+    let (Some((saved_pre, saved_own)), Some((pre, own))) = (key_parts(saved), key_parts(key))
+    else {
+        return false;
+    };
+    match (saved_ode_settings(saved_own), TrainSettings::from_toml(own)) {
+        (Ok(then), Ok(now)) => saved_pre == pre && then == now,
+        _ => false,
+    }
 }
 
 /// One method trained and scored on one shape, protocol and seed.
@@ -627,7 +660,7 @@ fn fit_ode(input: &FitInput<'_>) -> Result<Fitted> {
         bail!(
             "interrupted after {} of {} training steps (not saved)",
             report.iterations_run,
-            ode.iterations
+            ode.optimiser.iterations
         );
     }
     let fit_seconds = started.elapsed().as_secs_f64();

@@ -215,3 +215,72 @@ fn an_unreadable_archive_is_an_error() {
     let e = sweep(&out, &[&run]).saved(&jobs[1]).unwrap_err();
     assert!(format!("{e:#}").contains("tar"), "{e:#}");
 }
+
+/// The sweep of a saved run's command (its `--out` the run's directory), with `extra` flags.
+fn sweep_of_command(dir: &Path, command: &str, extra: &[&str]) -> Sweep {
+    let (_, flags) = command.split_once("lasa-bench ").unwrap();
+    let mut argv = vec!["lasa-bench".to_owned()];
+    let mut words = flags.split_whitespace();
+    while let Some(word) = words.next() {
+        if word == "--out" {
+            words.next();
+        } else {
+            argv.push(word.to_owned());
+        }
+    }
+    argv.push(format!("--out={}", dir.display()));
+    argv.extend(extra.iter().map(|s| s.to_string()));
+    Cli::parse_from(argv).sweep.sweep().unwrap()
+}
+
+/// The ODE keys of every run in `results/` (saved as flat TOML, before the settings had
+/// sections) read as settings, match the key of the settings its command gives today (a
+/// sectioned key: not the same text), and `--resume` finds its trials in its archive; one
+/// setting more does not.
+#[test]
+fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
+    use lasa_bench::compare::{MethodKind, same_settings, saved_ode_settings};
+    let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results");
+    let mut runs = 0;
+    for entry in std::fs::read_dir(&results).unwrap() {
+        let dir = entry.unwrap().path();
+        let Ok(text) = std::fs::read_to_string(dir.join("manifest.json")) else {
+            continue;
+        };
+        let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let Some(keys) = manifest["settings_keys"]["Ode"].as_array() else {
+            continue;
+        };
+        let command = manifest["command"].as_str().unwrap();
+        let sweep = sweep_of_command(&dir, command, &[]);
+        let job = *sweep
+            .jobs()
+            .iter()
+            .find(|j| j.method == MethodKind::Ode)
+            .unwrap();
+        let key = sweep.trial_key(&job);
+        let changed = sweep_of_command(&dir, command, &["--iters=1201"]);
+        for saved in keys {
+            let saved = saved.as_str().unwrap();
+            let (_, own) = saved.split_once("; ").unwrap();
+            let then = saved_ode_settings(own).unwrap();
+            assert_eq!(then.optimiser.iterations, 1200, "{}", dir.display());
+            assert_ne!(saved, key);
+            assert!(
+                same_settings(MethodKind::Ode, saved, &key),
+                "{}: {command}\n{saved}\n{key}",
+                dir.display()
+            );
+            assert!(!same_settings(
+                MethodKind::Ode,
+                saved,
+                &changed.trial_key(&job)
+            ));
+        }
+        let trial = sweep.saved(&job).unwrap();
+        assert!(trial.is_some(), "{}: {}", dir.display(), job.name());
+        assert!(changed.saved(&job).unwrap().is_none());
+        runs += 1;
+    }
+    assert!(runs >= 6, "{runs}");
+}

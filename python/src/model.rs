@@ -9,7 +9,7 @@ use diffeo_ds::{
 };
 use learn::pipeline;
 use learn::progress::Bar;
-use learn::settings::TrainSettings;
+use learn::settings::{Origin, Overrides, TrainSettings};
 use numpy::IntoPyArray;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
@@ -201,8 +201,10 @@ impl PyDiffeoDs {
     /// side, so steps of two attempts interleave (`attempt` 0 = the first seed); a `False`
     /// stops them all. The kept model does not depend on `threads` then.
     ///
-    /// `**settings` are the keys of the CLI's `config.toml` (`iterations`, `learning_rate`,
-    /// `layers`, `width`, `method`, `steps`, ...); `seed` seeds the initialisation and the
+    /// `**settings` are the settings of the CLI's `config.toml` by their flat names
+    /// (`iterations`, `learning_rate`, `layers`, `width`, `method`, `steps`, ...) or their
+    /// dotted keys (`**{"optimiser.learning_rate": 1e-3}`), each once; an unknown one is a
+    /// `ValueError` listing the valid ones. `seed` seeds the initialisation and the
     /// minibatches. The GIL is released while training; Ctrl-C stops after the current step
     /// and returns the best parameters seen (`report["termination"] == "interrupted"`).
     #[staticmethod]
@@ -235,27 +237,26 @@ impl PyDiffeoDs {
         if positions.is_empty() {
             return Err(PyValueError::new_err("no demonstrations"));
         }
-        let mut overrides = serde_json::Map::new();
-        let mut given = Vec::new();
+        // The keywords are settings by key, dotted or flat, as in a config.toml.
+        let mut overrides = Overrides::default();
         if let Some(s) = &settings {
             for (k, v) in s.iter() {
                 let key: String = k.extract()?;
                 let value = setting_value(&key, &v)?;
-                given.push(key.clone());
-                overrides.insert(key, value);
+                overrides
+                    .set(&key, value, Origin::Keyword)
+                    .map_err(errors::pipeline)?;
             }
         }
-        overrides.insert("seed".into(), seed.into());
+        overrides
+            .set("seed", seed, Origin::Keyword)
+            .map_err(errors::pipeline)?;
         let dts = intervals(dt.as_ref(), positions.len())?;
-        let mut default_unless_given = |key: &str, value: serde_json::Value| {
-            if !given.iter().any(|g| g == key) {
-                overrides.insert(key.into(), value);
-            }
-        };
+        let mut defaults: Vec<(&str, serde_json::Value)> = Vec::new();
         if dts.iter().any(Option::is_none) {
-            default_unless_given("monitor", "loss".into());
-            default_unless_given("trajectory_weight", 0.0.into());
-            default_unless_given("attempts", 1.into());
+            defaults.push(("monitor.criterion", "loss".into()));
+            defaults.push(("trajectory.weight", 0.0.into()));
+            defaults.push(("attempts.count", 1.into()));
         }
         let (mut ps, mut vs) = (Vec::new(), Vec::new());
         for (i, (p, v)) in positions.iter().zip(&velocities).enumerate() {
@@ -264,9 +265,16 @@ impl PyDiffeoDs {
         }
         // The swept area that compares attempts by default is defined in 2-D only.
         if view2(&ps[0]).ncols() != 2 {
-            default_unless_given("select_by", "rollout".into());
+            defaults.push(("attempts.select_by", "rollout".into()));
         }
-        let settings = TrainSettings::with_overrides(overrides).map_err(errors::pipeline)?;
+        for (key, value) in defaults {
+            overrides
+                .set_unless_given(key, value)
+                .map_err(errors::pipeline)?;
+        }
+        let settings = TrainSettings::default()
+            .overridden(&overrides)
+            .map_err(errors::pipeline)?;
         let demos: Vec<_> = ps
             .iter()
             .zip(&vs)
@@ -289,7 +297,7 @@ impl PyDiffeoDs {
         };
         let record = data.as_ref().map(|demos| demos.record.clone());
         let mut watch = Watch {
-            attempts: settings.attempts,
+            attempts: settings.attempts.count,
             bar: None,
             callback: None,
             error: None,

@@ -56,7 +56,7 @@ def test_wrong_dtypes_raise_value_error(model):
 
 def test_bad_training_input_raises_value_error(sshape):
     p, v = sshape.positions, sshape.velocities
-    with pytest.raises(ValueError, match="unknown field `iters`"):
+    with pytest.raises(ValueError, match="unknown setting `iters`"):
         odemorph.DiffeoDS.fit(p, v, dt=sshape.dt, iters=10, progress=False)
     with pytest.raises(ValueError, match=r"learning_rate \(--lr\) must be a finite number > 0"):
         odemorph.DiffeoDS.fit(p, v, dt=sshape.dt, learning_rate=-1.0, progress=False)

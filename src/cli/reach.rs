@@ -121,7 +121,7 @@ pub fn run(args: &ReachArgs) -> Result<()> {
     let settings = train_settings(args)?;
     prepare_out_dir(&args.out)?;
     diffeo_ds::write_atomically(&args.out.join("config.toml"), settings.to_toml().as_bytes())?;
-    let (data, normalization) = training_data(&t, &x, settings.points_per_demo)?;
+    let (data, normalization) = training_data(&t, &x, settings.data.points_per_demo)?;
     let (model, report) = train(&settings, &data, normalization, record)?;
     model.save(&args.out.join("model.json"))?;
     let trials = run_trials(args, model, &x, settings.seed)?;
@@ -161,15 +161,18 @@ fn check_args(args: &ReachArgs) -> Result<()> {
 
 /// The training settings: the flags', with one attempt.
 fn train_settings(args: &ReachArgs) -> Result<TrainSettings> {
-    if args.flags.attempts.is_some_and(|n| n > 1) {
+    let asked = args.flags.overrides.get("attempts.count")?;
+    if asked
+        .and_then(serde_json::Value::as_u64)
+        .is_some_and(|n| n > 1)
+    {
         bail!("reach trains one attempt: its demonstration has no rollouts to compare attempts by");
     }
     // One demonstration without rollouts to compare: one attempt, whatever the defaults say.
-    Ok(TrainSettings {
-        attempts: 1,
-        select_by: AttemptSelection::Rollout,
-        ..args.flags.resolve()?
-    })
+    let mut settings = args.flags.resolve()?;
+    settings.attempts.count = 1;
+    settings.attempts.select_by = AttemptSelection::Rollout;
+    Ok(settings)
 }
 
 /// The training set from the demonstration (times `t`, positions `x`): about `points` samples

@@ -11,7 +11,7 @@ use lasa_data::EndTolerance;
 use learn::demos::{Demonstrations, FileOptions, FrameChoice};
 use learn::pipeline::{self, Evaluation, TrainingSummary};
 use learn::progress::{self, Bar};
-use learn::settings::{AttemptSelection, TrainFlags, TrainSettings};
+use learn::settings::{AttemptSelection, TrainFlags};
 
 /// Arguments of `odemorph train`.
 #[derive(Debug, Args)]
@@ -74,15 +74,12 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     };
     let demos = load_demonstrations(args.shape, &args.demos, &options)?;
     let dim = demos.set.dim;
-    if dim != 2 && settings.select_by == AttemptSelection::RolloutArea {
+    if dim != 2 && settings.attempts.select_by == AttemptSelection::RolloutArea {
         eprintln!(
-            "note: select_by = \"rollout-area\" needs planar data; the attempts on these {dim}-D \
-             demonstrations are compared by their rollouts' MSE (select_by = \"rollout\")"
+            "note: attempts.select_by = \"rollout-area\" needs planar data; the attempts on these \
+             {dim}-D demonstrations are compared by their rollouts' MSE (select_by = \"rollout\")"
         );
-        settings = TrainSettings {
-            select_by: AttemptSelection::Rollout,
-            ..settings
-        };
+        settings.attempts.select_by = AttemptSelection::Rollout;
     }
     // `--threads N` sizes the run: the gradient's shards (one attempt) or the attempts side by
     // side (several), while the batch queries of the rollout monitor and the evaluation share
@@ -107,7 +104,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     let mut bar = Bar::new(format!("train {label}"));
     let started = std::time::Instant::now();
     let trained = pipeline::train_demos(&demos, &settings, |attempt, p| {
-        bar.observe_attempt(attempt, settings.attempts, p)
+        bar.observe_attempt(attempt, settings.attempts.count, p)
     });
     bar.finish();
     let wall = started.elapsed().as_secs_f64();

@@ -19,11 +19,23 @@ use crate::{run, scratch};
 fn tiny() -> CompareSettings {
     CompareSettings {
         ode: TrainSettings {
-            layers: 1,
-            width: 8,
-            steps: 2,
-            iterations: 3,
-            points_per_demo: 10,
+            network: learn::settings::NetworkSettings {
+                layers: 1,
+                width: 8,
+                ..learn::settings::NetworkSettings::default()
+            },
+            system: learn::settings::SystemSettings {
+                steps: 2,
+                ..learn::settings::SystemSettings::default()
+            },
+            optimiser: learn::settings::OptimiserSettings {
+                iterations: 3,
+                ..learn::settings::OptimiserSettings::default()
+            },
+            data: learn::settings::DataSettings {
+                points_per_demo: 10,
+                ..learn::settings::DataSettings::default()
+            },
             ..TrainSettings::default()
         },
         sdsef: SdsEfConfig {
@@ -585,13 +597,25 @@ fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
         .join("tests/pipeline/fixtures/trial-2026-12-18-reproduction-ode-Sshape-seed0.json");
     let then = TrainSettings {
         threads: 1,
-        attempts: 1,
-        select_by: AttemptSelection::Rollout,
-        select_after: 0,
-        trajectory_path_weight: 0.0,
-        points_per_demo: 20,
-        trajectory_points_per_demo: 20,
-        monitor: MonitorKind::Rollout,
+        attempts: learn::settings::AttemptSettings {
+            count: 1,
+            select_by: AttemptSelection::Rollout,
+            select_after: 0,
+            ..learn::settings::AttemptSettings::default()
+        },
+        trajectory: learn::settings::TrajectorySettings {
+            path_weight: 0.0,
+            points_per_demo: 20,
+            ..learn::settings::TrajectorySettings::default()
+        },
+        data: learn::settings::DataSettings {
+            points_per_demo: 20,
+            ..learn::settings::DataSettings::default()
+        },
+        monitor: learn::settings::MonitorSettings {
+            criterion: MonitorKind::Rollout,
+            ..learn::settings::MonitorSettings::default()
+        },
         ..TrainSettings::default()
     };
     let key_with = |ode: TrainSettings| {
@@ -603,15 +627,24 @@ fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
     // Any other path weight, or any other setting, is not what that trial ran with.
     for other in [
         TrainSettings {
-            trajectory_path_weight: 1.0,
+            trajectory: learn::settings::TrajectorySettings {
+                path_weight: 1.0,
+                ..then.trajectory.clone()
+            },
             ..then.clone()
         },
         TrainSettings {
-            trajectory_path_weight: 0.5,
+            trajectory: learn::settings::TrajectorySettings {
+                path_weight: 0.5,
+                ..then.trajectory.clone()
+            },
             ..then.clone()
         },
         TrainSettings {
-            iterations: 1199,
+            optimiser: learn::settings::OptimiserSettings {
+                iterations: 1199,
+                ..then.optimiser.clone()
+            },
             ..then.clone()
         },
     ] {

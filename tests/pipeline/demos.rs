@@ -704,7 +704,8 @@ fn attempts_on_spatial_data_are_compared_by_rollout_error() {
     assert!(err.contains("compared by their rollouts' MSE"), "{err}");
     let cfg = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(
-        cfg.contains("attempts = 2") && !cfg.contains("rollout-area"),
+        cfg.contains("\n[attempts]\ncount = 2\nselect_by = \"rollout\"\n")
+            && !cfg.contains("rollout-area"),
         "{cfg}"
     );
     let m = json(&std::fs::read(out.join("metrics.json")).unwrap());

@@ -39,7 +39,7 @@ fn bad_config_key_names_the_valid_keys() {
             "--config",
             cfg.to_str().unwrap(),
         ],
-        &["line 2", "unknown field `lerning_rate`", "learning_rate"],
+        &["line 2", "unknown setting `lerning_rate`", "learning_rate"],
     );
 }
 

@@ -47,7 +47,7 @@ fn train_writes_every_file() {
         "{cfg}"
     );
     let again = learn::settings::TrainSettings::from_toml(&cfg).unwrap();
-    assert_eq!((again.iterations, again.attempts), (5, 1));
+    assert_eq!((again.optimiser.iterations, again.attempts.count), (5, 1));
     // No temporary files are left behind.
     for e in std::fs::read_dir(dir).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().into_owned();
@@ -243,19 +243,16 @@ fn quick_line_training() -> (
     use learn::pipeline::{ShapeSet, train_ds};
     use learn::settings::TrainSettings;
     let set = ShapeSet::load(lasa_data::Shape::Line).unwrap();
-    let quick = TrainSettings {
-        layers: 1,
-        width: 8,
-        steps: 2,
-        iterations: 4,
-        eval_every: 2,
-        points_per_demo: 10,
-        threads: 1,
-        seed: 5,
-        attempts: 1,
-        select_by: learn::settings::AttemptSelection::Rollout,
-        ..TrainSettings::default()
-    };
+    let quick = TrainSettings::from_toml(
+        "seed = 5\nthreads = 1\n\
+         [network]\nlayers = 1\nwidth = 8\n\
+         [system]\nsteps = 2\n\
+         [optimiser]\niterations = 4\n\
+         [monitor]\neval_every = 2\n\
+         [data]\npoints_per_demo = 10\n\
+         [attempts]\ncount = 1\nselect_by = \"rollout\"\n",
+    )
+    .unwrap();
     let sets = set.training_sets(&quick).unwrap();
     let scores = move |s: &TrainSettings| {
         let (ds, report) = train_ds(&sets, &[0.0, 0.0], s, |_, _| {
@@ -299,8 +296,11 @@ fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error(
     let attempts = single_attempts(&quick, &scores);
     // A threshold nothing meets: every attempt counts as collapsed, so all three run.
     let always = TrainSettings {
-        restarts: 2,
-        collapse_fraction: 1e-12,
+        attempts: learn::settings::AttemptSettings {
+            restarts: 2,
+            collapse_fraction: 1e-12,
+            ..quick.attempts.clone()
+        },
         ..quick.clone()
     };
     let (kept, _, restarts) = scores(&always);
@@ -313,8 +313,11 @@ fn a_collapsed_run_restarts_and_keeps_the_attempt_with_the_lowest_rollout_error(
     assert_eq!(restarts, best_at);
     // A threshold every run meets: no restart, the first attempt is kept.
     let never = TrainSettings {
-        restarts: 2,
-        collapse_fraction: 1e12,
+        attempts: learn::settings::AttemptSettings {
+            restarts: 2,
+            collapse_fraction: 1e12,
+            ..quick.attempts.clone()
+        },
         ..quick.clone()
     };
     let (first, _, none) = scores(&never);
@@ -337,10 +340,13 @@ fn attempts_train_every_seed_and_keep_the_best_by_the_chosen_score() {
         ),
     ] {
         let kept = scores(&TrainSettings {
-            attempts: 3,
-            select_by,
-            // Sound runs: the collapse rule alone would stop after the first.
-            collapse_fraction: 1e12,
+            attempts: learn::settings::AttemptSettings {
+                count: 3,
+                select_by,
+                // Sound runs: the collapse rule alone would stop after the first.
+                collapse_fraction: 1e12,
+                ..quick.attempts.clone()
+            },
             ..quick.clone()
         });
         let want = singles[best_at];
@@ -360,9 +366,15 @@ fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits
     // Several base seeds, so that some run goes on with an attempt other than the first.
     for seed in 5..10 {
         let full = TrainSettings {
-            iterations: 8,
-            collapse_fraction: 1e12,
             seed,
+            optimiser: learn::settings::OptimiserSettings {
+                iterations: 8,
+                ..quick.optimiser.clone()
+            },
+            attempts: learn::settings::AttemptSettings {
+                collapse_fraction: 1e12,
+                ..quick.attempts.clone()
+            },
             ..quick.clone()
         };
         // The prefix of 4 steps scores as a run of 4 steps does (a constant rate, an
@@ -370,7 +382,10 @@ fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits
         // area.
         let prefixes = single_attempts(
             &TrainSettings {
-                iterations: 4,
+                optimiser: learn::settings::OptimiserSettings {
+                    iterations: 4,
+                    ..full.optimiser.clone()
+                },
                 ..full.clone()
             },
             &scores,
@@ -383,10 +398,13 @@ fn successive_halving_goes_on_with_the_best_prefix_and_keeps_its_single_run_bits
         });
         for threads in [1, 2] {
             let halved = scores(&TrainSettings {
-                attempts: 3,
-                select_after: 4,
-                select_by: learn::settings::AttemptSelection::RolloutArea,
                 threads,
+                attempts: learn::settings::AttemptSettings {
+                    count: 3,
+                    select_after: 4,
+                    select_by: learn::settings::AttemptSelection::RolloutArea,
+                    ..full.attempts.clone()
+                },
                 ..full.clone()
             });
             assert_eq!(
@@ -407,11 +425,14 @@ fn attempts_side_by_side_keep_the_bits_of_one_thread() {
     for (attempts, restarts, collapse_fraction) in [(3, 0, 1e12), (2, 1, 1e-12)] {
         let with = |threads| {
             scores(&TrainSettings {
-                attempts,
-                restarts,
-                collapse_fraction,
                 threads,
-                select_by: learn::settings::AttemptSelection::RolloutArea,
+                attempts: learn::settings::AttemptSettings {
+                    count: attempts,
+                    restarts,
+                    collapse_fraction,
+                    select_by: learn::settings::AttemptSelection::RolloutArea,
+                    ..quick.attempts.clone()
+                },
                 ..quick.clone()
             })
         };
@@ -434,9 +455,15 @@ fn a_stop_from_the_observer_ends_every_attempt_side_by_side() {
     // when a busy machine (the other tests run beside this one) holds attempt 0 back from its
     // third step.
     let settings = TrainSettings {
-        attempts: 3,
         threads: 2,
-        iterations: 500,
+        attempts: learn::settings::AttemptSettings {
+            count: 3,
+            ..quick.attempts.clone()
+        },
+        optimiser: learn::settings::OptimiserSettings {
+            iterations: 500,
+            ..quick.optimiser.clone()
+        },
         ..quick
     };
     let sets = ShapeSet::load(lasa_data::Shape::Line)
@@ -475,9 +502,12 @@ fn attempts_side_by_side_inside_rayon_jobs_finish_with_the_same_bits() {
     use rayon::prelude::*;
     let (quick, scores) = quick_line_training();
     let side_by_side = TrainSettings {
-        attempts: 2,
         threads: 2,
-        collapse_fraction: 1e12,
+        attempts: learn::settings::AttemptSettings {
+            count: 2,
+            collapse_fraction: 1e12,
+            ..quick.attempts.clone()
+        },
         ..quick.clone()
     };
     let alone = scores(&TrainSettings {

@@ -12,12 +12,12 @@ use super::data::TrainingSets;
 use crate::settings::{AttemptSelection, TrainSettings};
 
 /// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`: each of
-/// `settings.attempts` seeds (then restarts on collapse), keeping the attempt that scores best
-/// by `settings.select_by`. The report is the kept attempt's (`attempt` is its index), except
-/// `seconds`, which sums every attempt's training time.
+/// `settings.attempts.count` seeds (then restarts on collapse), keeping the attempt that scores
+/// best by `settings.attempts.select_by`. The report is the kept attempt's (`attempt` is its
+/// index), except `seconds`, which sums every attempt's training time.
 ///
-/// With `settings.select_after` = P between 0 and `iterations` (successive halving), every
-/// attempt trains its first P steps, they are compared at that point (each by its best
+/// With `settings.attempts.select_after` = P between 0 and `iterations` (successive halving),
+/// every attempt trains its first P steps, they are compared at that point (each by its best
 /// parameters so far), and only the best goes on to `iterations`: the kept model is then the
 /// one a single run of that attempt's seed gives, bit for bit. With P = 0 every attempt trains
 /// all its steps before they are compared.
@@ -47,9 +47,9 @@ pub fn train_ds(
     }
     let demos = sets.monitor.as_ref().unwrap_or(&sets.data);
     let spread = spread_about(demos, target);
-    let selection = settings.select_by;
+    let selection = settings.attempts.select_by;
     if selection == AttemptSelection::RolloutArea && d != 2 {
-        bail!("select_by = \"rollout-area\" needs 2-D demonstrations, got {d}-D");
+        bail!("attempts.select_by = \"rollout-area\" needs 2-D demonstrations, got {d}-D");
     }
     let side_by_side = attempts_side_by_side(settings);
     let threads_per_attempt = if side_by_side > 1 {
@@ -71,7 +71,7 @@ pub fn train_ds(
             .context("training")?;
         Ok(AttemptRun { attempt, session })
     };
-    let score = |ds: &DiffeoDs| attempt_scores(ds, demos, selection, settings.attempts);
+    let score = |ds: &DiffeoDs| attempt_scores(ds, demos, selection, settings.attempts.count);
     // Trains an attempt's steps up to `steps`.
     let advance = |run: &mut AttemptRun<'_>, steps: usize| -> Result<()> {
         let attempt = run.attempt;
@@ -87,7 +87,7 @@ pub fn train_ds(
     };
     let full = |attempt: usize| -> Result<Attempt> {
         let mut run = start(attempt)?;
-        advance(&mut run, settings.iterations)?;
+        advance(&mut run, settings.optimiser.iterations)?;
         finish(run)
     };
 
@@ -96,18 +96,18 @@ pub fn train_ds(
         any_sound: false,
         seconds: 0.0,
         stop: false,
-        sound_below: settings.collapse_fraction * spread,
+        sound_below: settings.attempts.collapse_fraction * spread,
     };
-    let prefix = settings.select_after;
-    let mut next = settings.attempts;
-    if settings.attempts > 1 && prefix > 0 && prefix < settings.iterations {
+    let prefix = settings.attempts.select_after;
+    let mut next = settings.attempts.count;
+    if settings.attempts.count > 1 && prefix > 0 && prefix < settings.optimiser.iterations {
         // Successive halving: every attempt trains the prefix, the best goes on alone.
         let mut runs: Vec<(AttemptRun<'_>, f64)> = Vec::new();
-        for wave in (0..settings.attempts).step_by(side_by_side) {
+        for wave in (0..settings.attempts.count).step_by(side_by_side) {
             if observer.stopped() {
                 break;
             }
-            let end = (wave + side_by_side).min(settings.attempts);
+            let end = (wave + side_by_side).min(settings.attempts.count);
             let scored = run_side_by_side(wave..end, &|attempt| {
                 let mut run = start(attempt)?;
                 advance(&mut run, prefix)?;
@@ -128,18 +128,18 @@ pub fn train_ds(
             kept.seconds += run.session.finish().context("training")?.1.seconds;
         }
         if !observer.stopped() {
-            advance(&mut going_on, settings.iterations)?;
+            advance(&mut going_on, settings.optimiser.iterations)?;
         }
         kept.keep(finish(going_on)?);
     } else {
         next = 0;
     }
-    'waves: while next < settings.attempts + settings.restarts {
-        if kept.stop || (kept.any_sound && next >= settings.attempts) {
+    'waves: while next < settings.attempts.count + settings.attempts.restarts {
+        if kept.stop || (kept.any_sound && next >= settings.attempts.count) {
             break;
         }
-        let end = if next < settings.attempts {
-            (next + side_by_side).min(settings.attempts)
+        let end = if next < settings.attempts.count {
+            (next + side_by_side).min(settings.attempts.count)
         } else {
             next + 1
         };
@@ -213,7 +213,7 @@ fn attempt_scores(
         // Without sampling intervals there is no rollout to judge a collapse by.
         Err(DsError::InvalidConfig(_)) if attempts == 1 => return Ok(None),
         Err(DsError::InvalidConfig(e)) => {
-            bail!("attempts = {attempts} needs rollouts to compare: {e}")
+            bail!("attempts.count = {attempts} needs rollouts to compare: {e}")
         }
         // A rollout that left the finite numbers: the worst attempt, never the kept one.
         Ok(_) | Err(_) => (f64::INFINITY, f64::INFINITY),
@@ -239,8 +239,8 @@ pub fn threads_in_use(settings: &TrainSettings) -> usize {
 /// How many attempts of a run train at the same time: `threads` of them (at most `attempts`)
 /// when a run has more than one attempt, else one (which then uses every thread itself).
 fn attempts_side_by_side(settings: &TrainSettings) -> usize {
-    if settings.attempts > 1 {
-        settings.threads.clamp(1, settings.attempts)
+    if settings.attempts.count > 1 {
+        settings.threads.clamp(1, settings.attempts.count)
     } else {
         1
     }

@@ -106,17 +106,17 @@ pub fn training_sets(train: &ShapeData, settings: &TrainSettings) -> Result<Trai
 /// # Errors
 /// Too many points for the demonstrations.
 pub fn training_sets_of(full: TrainingData, settings: &TrainSettings) -> Result<TrainingSets> {
-    if settings.sampling == Sampling::Stratified {
+    if settings.data.sampling == Sampling::Stratified {
         return Ok(TrainingSets {
             data: full,
             monitor: None,
         });
     }
-    let sub = full.subsample_to(settings.points_per_demo)?;
+    let sub = full.subsample_to(settings.data.points_per_demo)?;
     Ok(TrainingSets {
         data: sub,
         monitor: matches!(
-            settings.monitor,
+            settings.monitor.criterion,
             MonitorKind::Rollout | MonitorKind::RolloutArea | MonitorKind::Solution
         )
         .then_some(full),
