@@ -273,5 +273,5 @@ def test_a_learned_speed_fits_round_trips_and_keeps_the_lyapunov_decrease(sshape
     for path in m.rollout(starts, 0.01, 800):
         v = m.lyapunov(path[::50])
         assert np.all(np.diff(v) < 0), v
-    with pytest.raises(ValueError, match="trajectory_weight"):
+    with pytest.raises(ValueError, match=r"trajectory\.weight"):
         odemorph.DiffeoDS.fit(*args, speed_layers=1, trajectory_weight=1.0, **kw)
