@@ -88,10 +88,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             shape.name(),
             td.len(),
             pre.dt,
-            report.losses.len(),
+            report.history.len(),
             secs,
-            secs / report.losses.len() as f64,
-            report.losses[0],
+            secs / report.history.len() as f64,
+            report.initial_loss,
             report.best_loss
         );
         let mut total = 0.0;

@@ -10,9 +10,10 @@ pub use error::BaselineError;
 /// The training data of every trained model of the workspace (SDS-EF here).
 pub use lasa_data::TrainingData;
 pub mod sdsef;
-/// What SDS-EF's training observer sees after every epoch, and why training stopped.
-pub use neural_field::trainer::{Progress, TerminationReason};
-pub use sdsef::{FitReport, SDSEF_NUMERICS, SdsEf, SdsEfConfig, fit_sdsef};
+/// What SDS-EF's training observer sees after every epoch, why training stopped, and what it
+/// did (the workspace's one training report, the ODE method's too).
+pub use neural_field::trainer::{Progress, TerminationReason, TrainReport};
+pub use sdsef::{SDSEF_NUMERICS, SdsEf, SdsEfConfig, fit_sdsef};
 pub mod preprocess;
 pub use preprocess::{
     OfficialPreprocessing, Preprocessed, official_lasa_preprocessing, savitzky_golay,

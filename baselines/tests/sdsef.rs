@@ -248,13 +248,13 @@ fn short_training_on_a_lasa_shape_lowers_the_loss() {
     eprintln!(
         "SDS-EF 40 epochs on 420 points: {:.2} s, loss {:.5} → {:.5}",
         t0.elapsed().as_secs_f64(),
-        report.losses[0],
+        report.initial_loss,
         report.best_loss
     );
     assert!(
-        report.best_loss < 0.8 * report.losses[0],
+        report.best_loss < 0.8 * report.initial_loss,
         "{:?}",
-        report.losses
+        report.history
     );
     // The kept model is the best one.
     let td = training_data(&data.demonstrations(), 2).unwrap();
@@ -318,7 +318,7 @@ fn a_wall_clock_budget_stops_training_once_it_has_run_out() {
     let (_, report) = fit_sdsef(&data.demonstrations(), 2, &[0.0, 0.0], &cfg, go_on).unwrap();
     assert_eq!(report.termination, TerminationReason::Budget);
     // The budget has run out by the time the initial loss is known: no step is taken.
-    assert_eq!(report.losses.len(), 1, "{:?}", report.losses);
+    assert_eq!(report.history.len(), 1, "{:?}", report.history);
     let bad = SdsEfConfig {
         budget_seconds: Some(0.0),
         ..small_config()
@@ -348,11 +348,13 @@ fn an_observer_stops_training_after_the_epoch_it_breaks_at() {
         }
     })
     .unwrap();
-    assert!(report.stopped());
+    assert!(report.interrupted());
     assert_eq!(report.termination, TerminationReason::Interrupted);
-    assert_eq!((report.epochs_run, seen), (k, vec![1, 2, 3]));
+    assert_eq!((report.iterations_run, seen), (k, vec![1, 2, 3]));
     // The losses of θ₀ … θ_{k−1}: θ_k is not scored, and the kept model is the best of those.
-    assert_eq!(report.losses.len(), k, "{:?}", report.losses);
+    assert_eq!(report.history.len(), k, "{:?}", report.history);
+    assert!(report.history.iter().enumerate().all(|(i, h)| h.0 == i));
+    assert_eq!(report.initial_loss.to_bits(), report.history[0].1.to_bits());
     let td = training_data(&demos, 2).unwrap();
     let (loss, _) = model.loss_and_gradient(&td).unwrap();
     assert_eq!(loss.to_bits(), report.best_loss.to_bits());
@@ -367,10 +369,10 @@ fn an_observer_stops_training_after_the_epoch_it_breaks_at() {
         }
     })
     .unwrap();
-    assert!(!finished.stopped() && finished.epochs_run == k);
+    assert!(!finished.interrupted() && finished.iterations_run == k);
     assert_eq!(finished.termination, TerminationReason::Iterations);
-    let bits = |l: &[f64]| l.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-    assert_eq!(bits(&finished.losses[..k]), bits(&report.losses));
+    let bits = |h: &[(usize, f64)]| h.iter().map(|&(i, l)| (i, l.to_bits())).collect::<Vec<_>>();
+    assert_eq!(bits(&finished.history[..k]), bits(&report.history));
 }
 
 #[test]

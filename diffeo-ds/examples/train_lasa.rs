@@ -86,8 +86,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "{} iters {iterations} net {layers}x{width} lr {lr} points/demo {points}: loss {:.4e} -> {:.4e} ({:.1}x), MSE {:.4e}, {:.1} s",
         shape.name(),
         report.initial_loss,
-        report.final_train_loss,
-        report.initial_loss / report.final_train_loss,
+        report.final_loss,
+        report.initial_loss / report.final_loss,
         total / data.demos.len() as f64,
         report.seconds
     );

@@ -422,7 +422,7 @@ fn a_trained_pose_ds_converges_from_a_thousand_random_starts() {
     })
     .unwrap();
     assert!(
-        report.final_train_loss * 3.0 <= report.initial_loss,
+        report.final_loss * 3.0 <= report.initial_loss,
         "training did not learn: {report:?}"
     );
     let normalization = Normalization {
@@ -453,7 +453,7 @@ fn a_trained_pose_ds_converges_from_a_thousand_random_starts() {
     };
     println!(
         "trained pose DS: loss {:.3e} -> {:.3e}; level {:.3} (model units), {drawn} starts drawn for 1000 inside it",
-        report.initial_loss, report.final_train_loss, level.level
+        report.initial_loss, report.final_loss, level.level
     );
     let checks = check_paths(&ds, &model_starts, &cfg, 64).unwrap();
     assert_eq!(checks.len(), 1000);

@@ -33,13 +33,13 @@ fn training_on_cshape_lowers_the_loss_tenfold_and_reproduces_the_demos() {
     println!(
         "CShape: loss {:.4e} -> {:.4e} ({:.1}x) in {} iterations, {:.1} s",
         report.initial_loss,
-        report.final_train_loss,
-        report.initial_loss / report.final_train_loss,
+        report.final_loss,
+        report.initial_loss / report.final_loss,
         report.iterations_run,
         report.seconds
     );
     assert!(
-        report.final_train_loss * 10.0 <= report.initial_loss,
+        report.final_loss * 10.0 <= report.initial_loss,
         "{report:?}"
     );
 

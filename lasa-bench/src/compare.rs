@@ -623,7 +623,7 @@ fn fit_ode(input: &FitInput<'_>) -> Result<Fitted> {
     let (ds, report) = pipeline::train_ds(&sets, input.goal, &ode, |_, _| input.poll())?;
     // A stopped training is not a finished trial: scoring and saving it would let a
     // resumed benchmark reuse a model trained for fewer steps than its settings say.
-    if report.termination == TerminationReason::Interrupted {
+    if report.interrupted() {
         bail!(
             "interrupted after {} of {} training steps (not saved)",
             report.iterations_run,
@@ -639,9 +639,9 @@ fn fit_ode(input: &FitInput<'_>) -> Result<Fitted> {
         .collect::<Result<Vec<_>>>()?;
     Ok(Fitted {
         repros,
-        final_loss: Some(report.final_train_loss),
+        final_loss: Some(report.final_loss),
         fit_seconds,
-        restarts: report.attempt,
+        restarts: report.kept_attempt,
         monitor_history: report.history,
         ..Fitted::default()
     })
@@ -672,10 +672,10 @@ fn fit_sdsef(input: &FitInput<'_>, release: bool) -> Result<Fitted> {
     let (model, report) = baselines::fit_sdsef(&demos, 2, input.goal, &config, |_| input.poll())
         .context("training SDS-EF")?;
     // As for the ODE method: a stopped fit is not saved as a finished trial.
-    if report.stopped() {
+    if report.interrupted() {
         bail!(
             "interrupted after {} of {} training epochs (not saved)",
-            report.epochs_run,
+            report.iterations_run,
             config.epochs
         );
     }
@@ -688,10 +688,10 @@ fn fit_sdsef(input: &FitInput<'_>, release: bool) -> Result<Fitted> {
         .collect::<Result<Vec<_>>>()?;
     Ok(Fitted {
         repros,
-        final_loss: Some(report.best_loss),
+        final_loss: Some(report.final_loss),
         fit_seconds,
         nonfinite_at: (report.termination == TerminationReason::NonFinite)
-            .then_some(report.losses.len()),
+            .then_some(report.history.len()),
         ..Fitted::default()
     })
 }

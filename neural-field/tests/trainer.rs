@@ -4,7 +4,8 @@ use std::ops::ControlFlow;
 
 use neural_field::trainer::{
     self, Diverged, Evaluate, Every, NonFinitePolicy, NonFiniteStart, Objective, Progress,
-    Rollback, Score, Selection, TerminationReason, TrainError, TrainerConfig, WeightDecay,
+    Rollback, Score, Selection, TerminationReason, TrainError, TrainReport, TrainerConfig,
+    WeightDecay,
 };
 
 /// f(θ) = Σ (θᵢ − 1)², with scripted non-finite steps and a scripted criterion.
@@ -83,22 +84,77 @@ impl Evaluate for Scripted {
     }
 }
 
-/// What [`run`] gives: the outcome of `train` under the policy `N`, and every step's progress.
-type Outcome<N> = (
-    Result<trainer::TrainerReport, TrainError<String, <N as NonFinitePolicy>::Failure>>,
+/// What [`run`] gives: the outcome of `train` whose selection knows `I` of the start, under
+/// the policy `N`, and every step's progress.
+type Outcome<I, N> = (
+    Result<trainer::TrainerReport<I>, TrainError<String, <N as NonFinitePolicy>::Failure>>,
     Vec<Progress>,
 );
 
 fn run<'a, S: Selection<&'a mut Scripted>, N: NonFinitePolicy>(
     obj: &'a mut Scripted,
     config: &TrainerConfig<S, N>,
-) -> Outcome<N> {
+) -> Outcome<S::Initial, N> {
     let mut seen = Vec::new();
     let r = trainer::train(obj, config, |p| {
         seen.push(p.clone());
         ControlFlow::Continue(())
     });
     (r, seen)
+}
+
+#[test]
+fn the_report_of_every_holds_the_start_s_score_and_step_loss_the_first_step_s_loss() {
+    // At θ = 3 the loss is 4; the scripted criterion of the start is 9.
+    let config = TrainerConfig {
+        iterations: 4,
+        learning_rate: 0.1,
+        ..TrainerConfig::default()
+    };
+    let mut obj = Scripted::new(vec![3.0]);
+    obj.criteria = vec![9.0];
+    let r = run(&mut obj, &config.select_by(Every(2))).0.unwrap();
+    // `Every` always scores the start: its report's `initial` is a score, not an option.
+    let start: Score = r.initial;
+    assert_eq!(
+        start,
+        Score {
+            criterion: 9.0,
+            loss: 4.0
+        }
+    );
+    assert_eq!(r.history[0], (0, 9.0));
+    let report = TrainReport::from(r.clone());
+    assert_eq!(
+        (report.initial_loss, report.best_loss, report.final_loss),
+        (4.0, r.best.criterion, r.best.loss)
+    );
+    assert_eq!(
+        (
+            report.best_iteration,
+            report.iterations_run,
+            report.kept_attempt
+        ),
+        (r.best_iteration, 4, 0)
+    );
+    assert_eq!(report.history, r.history);
+    // `StepLoss` knows nothing of the start before the first step, whose loss is the initial.
+    let mut obj = Scripted::new(vec![3.0]);
+    let r = run(&mut obj, &config).0.unwrap();
+    let () = r.initial;
+    assert_eq!(r.history[0], (0, 4.0));
+    assert_eq!(r.history.len(), 5);
+    assert_eq!(
+        TrainReport::from(r).initial_loss.to_bits(),
+        4.0f64.to_bits()
+    );
+    // A first step rolled back: no loss of the start was seen.
+    let mut obj = Scripted::new(vec![3.0]);
+    obj.nan_steps = vec![0];
+    let rolled_back = config.on_non_finite(Rollback { max_retries: 2 });
+    let r = run(&mut obj, &rolled_back).0.unwrap();
+    assert_eq!(r.history[0].0, 1);
+    assert!(TrainReport::from(r).initial_loss.is_nan());
 }
 
 #[test]

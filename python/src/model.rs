@@ -457,10 +457,11 @@ impl PyDiffeoDs {
         Ok(Some(d))
     }
 
-    /// What `fit` did (None for a loaded model): `initial_loss`, `final_loss`, `best_loss`,
-    /// `best_iteration`, `iterations_run`, `termination` (`iterations`, `budget`, `patience`
-    /// or `interrupted`), `history` [(iteration, monitored loss)] of the kept attempt,
-    /// `kept_attempt` (its index; the `attempts` setting), `seconds` (every attempt).
+    /// What `fit` did (None for a loaded model), with the keys of `metrics.json`'s `training`:
+    /// `initial_loss`, `final_loss`, `best_loss`, `best_iteration`, `iterations_run`,
+    /// `rollbacks`, `termination` (`iterations`, `budget`, `patience` or `interrupted`),
+    /// `history` [(iteration, monitored loss)] of the kept attempt, `kept_attempt` (its index;
+    /// the `attempts` setting), `seconds` (every attempt).
     #[getter]
     fn report<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
         let Some(r) = &self.report else {
@@ -468,7 +469,7 @@ impl PyDiffeoDs {
         };
         let d = PyDict::new(py);
         d.set_item("initial_loss", r.initial_loss)?;
-        d.set_item("final_loss", r.final_train_loss)?;
+        d.set_item("final_loss", r.final_loss)?;
         d.set_item("best_loss", r.best_loss)?;
         d.set_item("best_iteration", r.best_iteration)?;
         d.set_item("iterations_run", r.iterations_run)?;
@@ -479,7 +480,7 @@ impl PyDiffeoDs {
             .unwrap_or_default();
         d.set_item("termination", termination)?;
         d.set_item("history", r.history.clone())?;
-        d.set_item("kept_attempt", r.attempt)?;
+        d.set_item("kept_attempt", r.kept_attempt)?;
         d.set_item("seconds", r.seconds)?;
         Ok(Some(d))
     }

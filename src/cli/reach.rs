@@ -297,7 +297,7 @@ fn summarize(demo: &Path, report: &TrainReport, trials: Vec<TrialResult>) -> Sum
     Summary {
         demo: demo.display().to_string(),
         train_seconds: report.seconds,
-        final_loss: report.final_train_loss,
+        final_loss: report.final_loss,
         max_final_error_m: largest(|t| t.final_error_m),
         all_below_5mm: trials.iter().all(|t| t.final_error_m < 5e-3),
         any_limit_violated: trials.iter().any(|t| t.limits_violated),

@@ -5,11 +5,11 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use diffeo_ds::{DiffeoDs, JacobianMode, TerminationReason};
+use diffeo_ds::{DiffeoDs, JacobianMode};
 use lasa_bench::plot::{self, FieldFigure, ProjectionFigure};
 use lasa_data::EndTolerance;
 use learn::demos::{Demonstrations, FileOptions, FrameChoice};
-use learn::pipeline::{self, Evaluation, TrainingSummary};
+use learn::pipeline::{self, Evaluation};
 use learn::progress::{self, Bar};
 use learn::settings::{AttemptSelection, TrainFlags, TrainSettings};
 
@@ -112,7 +112,7 @@ pub fn run(args: &TrainArgs) -> Result<()> {
     bar.finish();
     let wall = started.elapsed().as_secs_f64();
     let trained = trained?;
-    if trained.report.termination == TerminationReason::Interrupted {
+    if trained.report.interrupted() {
         eprintln!(
             "interrupted after {} iterations; saving the best model so far",
             trained.report.iterations_run
@@ -123,16 +123,16 @@ pub fn run(args: &TrainArgs) -> Result<()> {
 
     let data = demos.in_model_units(trained.model.normalization.as_ref())?;
     let mut eval = pipeline::evaluate(&trained.model.ds, &demos, &data, true)?;
-    eval.metrics.training = Some(TrainingSummary::from(&trained.report));
+    eval.metrics.training = Some(trained.report.clone());
     write_outputs(&out, &trained.model.ds, &eval)?;
     let m = &eval.metrics;
     outln!(
         "{label}: kept attempt {} (seed {}): {} iterations, loss {:.3e} -> {:.3e}; {:.1} s of training, {:.1} s wall",
-        trained.report.attempt + 1,
-        pipeline::attempt_seed(settings.seed, trained.report.attempt),
+        trained.report.kept_attempt + 1,
+        pipeline::attempt_seed(settings.seed, trained.report.kept_attempt),
         trained.report.iterations_run,
         trained.report.initial_loss,
-        trained.report.final_train_loss,
+        trained.report.final_loss,
         trained.report.seconds,
         wall,
     )?;

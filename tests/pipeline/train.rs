@@ -265,7 +265,7 @@ fn quick_line_training() -> (
         (
             diffeo_ds::rollout_error(&ds, &sets.data).unwrap(),
             diffeo_ds::rollout_area(&ds, &sets.data).unwrap(),
-            report.attempt,
+            report.kept_attempt,
         )
     };
     (quick, scores)

@@ -32,7 +32,7 @@
 //! configuration: the loss of every epoch selects (`StepLoss`), weight decay is
 //! `WeightDecay::L2`, and a non-finite step ends training (`Stop`). An observer sees every
 //! epoch and can stop training (Ctrl-C, a Python callback): the fit then reports it
-//! ([`FitReport::stopped`]).
+//! ([`TrainReport::interrupted`]).
 //!
 //! **Gradients.** J_ψ(x) is carried as d forward tangents through every block on the tape
 //! (the coupling nets' input Jacobians are analytic: d sin(z) = cos(z) dz), the pull-back is a
@@ -57,7 +57,8 @@ use crate::error::BaselineError;
 
 mod training;
 
-pub use training::{FitReport, fit_sdsef};
+pub use neural_field::trainer::TrainReport;
+pub use training::fit_sdsef;
 
 /// Revision of SDS-EF's arithmetic, bumped by every change that moves its results in the last
 /// bits (not by changes of speed alone), so that saved benchmark trials of an older revision

@@ -4,43 +4,14 @@ use std::ops::ControlFlow;
 
 use lasa_data::TrainingData;
 use neural_field::trainer::{
-    self, NonFiniteStart, Objective, Progress, StepLoss, Stop, TerminationReason, TrainError,
+    self, NonFiniteStart, Objective, Progress, StepLoss, Stop, TrainError, TrainReport,
     TrainerConfig, WeightDecay,
 };
 use neural_field::{Activation, LrSchedule, Matrix, NetParams, Tape, Var};
-use serde::{Deserialize, Serialize};
 
 use super::{SdsEf, SdsEfConfig};
 use crate::demo::{Demonstration, training_data};
 use crate::error::BaselineError;
-
-/// What a training run did.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct FitReport {
-    /// Loss before each epoch's step, and after the last step: `losses[0]` is the initial loss
-    /// and a run that completes has `epochs + 1` entries.
-    pub losses: Vec<f64>,
-    /// The lowest loss seen (the kept parameters' loss).
-    pub best_loss: f64,
-    /// The epoch whose parameters were kept.
-    pub best_epoch: usize,
-    /// Epochs (Adam steps) run.
-    #[serde(default)]
-    pub epochs_run: usize,
-    /// Why training stopped: `Iterations` when every epoch ran, `Patience`, `Budget`,
-    /// `NonFinite` (a non-finite loss, gradient or update, as the release stops), or
-    /// `Interrupted` when the observer stopped it (see [`FitReport::stopped`]).
-    pub termination: TerminationReason,
-}
-
-impl FitReport {
-    /// Whether the observer stopped training before its own end (every epoch, patience, the
-    /// budget or a non-finite step): the model is then the best of a shorter run than its
-    /// settings say.
-    pub fn stopped(&self) -> bool {
-        self.termination == TerminationReason::Interrupted
-    }
-}
 
 impl SdsEf {
     /// Puts ψ on `tape` for the rows of `x` (`R × d`) with d forward tangents seeded with the
@@ -217,18 +188,26 @@ impl SdsEf {
     /// decay in the gradient before clipping, and a non-finite step ends training.
     /// `observer` is called after every epoch; `ControlFlow::Break(())` stops training after
     /// that epoch, with the best parameters so far kept and the report's termination
-    /// `Interrupted` ([`FitReport::stopped`]).
+    /// `Interrupted` ([`TrainReport::interrupted`]).
+    ///
+    /// The report's history holds the loss before each epoch's step and after the last step
+    /// (a run that completes has `epochs + 1` entries), `initial_loss` the first of them,
+    /// `best_loss` and `final_loss` the lowest, `best_iteration` the epoch whose parameters
+    /// were kept. Its termination is `Iterations` when every epoch ran, `Patience`, `Budget`,
+    /// `NonFinite` (a non-finite loss, gradient or update, as the release stops) or
+    /// `Interrupted`.
     ///
     /// # Errors
     /// [`BaselineError::InvalidArgument`] for data of the wrong dimension (data is never empty:
     /// [`TrainingData`] refuses that on construction);
     /// [`BaselineError::Numerical`] if the initial loss is not finite. Later non-finite losses
-    /// stop training (reported as [`TerminationReason::NonFinite`]).
+    /// stop training (reported as
+    /// [`TerminationReason::NonFinite`](crate::TerminationReason::NonFinite)).
     pub fn train(
         &mut self,
         data: &TrainingData,
         observer: impl FnMut(&Progress) -> ControlFlow<()>,
-    ) -> Result<FitReport, BaselineError> {
+    ) -> Result<TrainReport, BaselineError> {
         let c = self.config;
         let config = TrainerConfig {
             iterations: c.epochs,
@@ -250,13 +229,7 @@ impl SdsEf {
                 BaselineError::Numerical("initial loss or gradient is not finite".into())
             }
         })?;
-        Ok(FitReport {
-            losses: report.history.iter().map(|&(_, l)| l).collect(),
-            best_loss: report.best.criterion,
-            best_epoch: report.best_iteration,
-            epochs_run: report.iterations_run,
-            termination: report.termination,
-        })
+        Ok(report.into())
     }
 }
 
@@ -298,7 +271,7 @@ fn huber(r: f64, beta: f64) -> f64 {
 }
 
 /// Builds a model with target `goal` and trains it on the demonstrations; `observer` as in
-/// [`SdsEf::train`] (a stopped fit reports [`FitReport::stopped`]).
+/// [`SdsEf::train`] (a stopped fit reports [`TrainReport::interrupted`]).
 ///
 /// # Errors
 /// As [`SdsEf::new`], [`training_data`] and [`SdsEf::train`].
@@ -308,7 +281,7 @@ pub fn fit_sdsef(
     goal: &[f64],
     config: &SdsEfConfig,
     observer: impl FnMut(&Progress) -> ControlFlow<()>,
-) -> Result<(SdsEf, FitReport), BaselineError> {
+) -> Result<(SdsEf, TrainReport), BaselineError> {
     let data = training_data(demos, dim)?;
     let mut model = SdsEf::new(dim, goal, config)?;
     let report = model.train(&data, observer)?;

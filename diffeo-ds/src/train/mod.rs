@@ -19,12 +19,13 @@ use crate::ds::{DiffeoDs, JacobianMode};
 use crate::{DsError, RolloutConfig};
 use lasa_data::{DemoSpan, TrainingData};
 pub use neural_field::LrSchedule;
-use neural_field::trainer::{self, Diverged, Evaluate, Objective, Rollback, Score, TrainError};
-pub use neural_field::trainer::{Progress, TerminationReason};
+use neural_field::trainer::{
+    self, Diverged, Evaluate, Every, Objective, Rollback, Score, TrainError,
+};
+pub use neural_field::trainer::{Progress, TerminationReason, TrainReport};
 use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 use std::borrow::BorrowMut;
 use std::ops::ControlFlow;
 
@@ -126,35 +127,6 @@ fn rollout_scores<const N: usize>(
     Ok(total.map(|t| t / n))
 }
 
-/// What [`train`] did.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainReport {
-    /// Full training loss before the first step.
-    pub initial_loss: f64,
-    /// Best monitored criterion (see [`Monitor`]).
-    pub best_loss: f64,
-    /// Training loss (on the monitor's subset) of the returned (best) parameters.
-    pub final_train_loss: f64,
-    /// Iteration at which the best parameters were seen (0 = the start).
-    pub best_iteration: usize,
-    /// Iterations actually run.
-    pub iterations_run: usize,
-    /// Steps rolled back for non-finite loss or gradient.
-    pub rollbacks: usize,
-    /// Why training stopped.
-    #[serde(default)]
-    pub termination: TerminationReason,
-    /// (iteration, monitored loss) at every evaluation.
-    pub history: Vec<(usize, f64)>,
-    /// The index of this run among a caller's attempts from new seeds (several attempts, or
-    /// restarts after a collapse): how many were trained before it ([`train`] itself sets 0).
-    /// Saved as `restarts` before it was renamed; that key still reads.
-    #[serde(default, alias = "restarts")]
-    pub attempt: usize,
-    /// Wall-clock seconds.
-    pub seconds: f64,
-}
-
 /// Trains `ds` in place on `data` (and monitors `validation` if given), leaving it with the
 /// best parameters seen and a refreshed y*.
 ///
@@ -186,7 +158,7 @@ pub fn train(
 /// Successive halving over attempts uses it: each attempt trains a prefix, the best one by
 /// [`Session::with_best`] goes on.
 pub struct Session<'a, D: BorrowMut<DiffeoDs>> {
-    run: trainer::Run<DsObjective<'a, D>, Rollback>,
+    run: trainer::Run<DsObjective<'a, D>, Every, Rollback>,
 }
 
 impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
@@ -257,28 +229,15 @@ impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
     }
 
     /// Ends the run: the system with the best parameters seen and a refreshed y*, and the
-    /// report.
+    /// report: `initial_loss` the full training loss of the start, `best_loss` the best
+    /// criterion of [`Monitor`], `final_loss` the training loss (on the monitor's subset) of
+    /// the returned parameters, `kept_attempt` 0.
     ///
     /// # Errors
     /// As [`train`].
     pub fn finish(self) -> Result<(D, TrainReport), DsError> {
         let (problem, report) = self.run.finish().map_err(ds_error)?;
-        let initial = report.initial.expect("Selection::Every scores the start");
-        Ok((
-            problem.ds,
-            TrainReport {
-                initial_loss: initial.loss,
-                best_loss: report.best.criterion,
-                final_train_loss: report.best.loss,
-                best_iteration: report.best_iteration,
-                iterations_run: report.iterations_run,
-                rollbacks: report.rollbacks,
-                termination: report.termination,
-                history: report.history,
-                attempt: 0,
-                seconds: report.seconds,
-            },
-        ))
+        Ok((problem.ds, report.into()))
     }
 }
 

@@ -4,8 +4,8 @@
 use std::ops::ControlFlow;
 use std::sync::{Mutex, PoisonError};
 
-use anyhow::{Context, Result, bail};
-use diffeo_ds::{DiffeoDs, DsError, Progress, TerminationReason, TrainReport, TrainingData};
+use anyhow::{Context, Result, anyhow, bail};
+use diffeo_ds::{DiffeoDs, DsError, Progress, TrainReport, TrainingData};
 use rayon::prelude::*;
 
 use super::data::TrainingSets;
@@ -13,8 +13,8 @@ use crate::settings::{AttemptSelection, TrainSettings};
 
 /// Builds the flow of `settings` and trains a DS with equilibrium `target` on `data`: each of
 /// `settings.attempts` seeds (then restarts on collapse), keeping the attempt that scores best
-/// by `settings.select_by`. The report is the kept attempt's (`attempt` is its index), except
-/// `seconds`, which sums every attempt's training time.
+/// by `settings.select_by`. The report is the kept attempt's (`kept_attempt` is its index),
+/// except `seconds`, which sums every attempt's training time.
 ///
 /// With `settings.select_after` = P between 0 and `iterations` (successive halving), every
 /// attempt trains its first P steps, they are compared at that point (each by its best
@@ -72,6 +72,10 @@ pub fn train_ds(
         Ok(AttemptRun { attempt, session })
     };
     let score = |ds: &DiffeoDs| attempt_scores(ds, demos, selection, settings.attempts);
+    // Successive halving compares attempts, so their data must have rollouts.
+    let compared = |ds: &DiffeoDs| {
+        rollout_scores(ds, demos, selection).map_err(|e| needs_rollouts(settings.attempts, &e))
+    };
     // Trains an attempt's steps up to `steps`.
     let advance = |run: &mut AttemptRun<'_>, steps: usize| -> Result<()> {
         let attempt = run.attempt;
@@ -81,7 +85,7 @@ pub fn train_ds(
     };
     let finish = |run: AttemptRun<'_>| -> Result<Attempt> {
         let (ds, mut report) = run.session.finish().context("training")?;
-        report.attempt = run.attempt;
+        report.kept_attempt = run.attempt;
         let scores = score(&ds)?;
         Ok(Attempt { ds, report, scores })
     };
@@ -111,8 +115,7 @@ pub fn train_ds(
             let scored = run_side_by_side(wave..end, &|attempt| {
                 let mut run = start(attempt)?;
                 advance(&mut run, prefix)?;
-                let scores = run.session.with_best(score).context("training")??;
-                let (_, score) = scores.expect("several attempts have rollouts to compare");
+                let (_, score) = run.session.with_best(compared).context("training")??;
                 Ok((run, score))
             });
             for outcome in scored {
@@ -174,7 +177,7 @@ impl Kept {
     fn keep(&mut self, outcome: Attempt) -> bool {
         let Attempt { ds, report, scores } = outcome;
         self.seconds += report.seconds;
-        self.stop |= report.termination == TerminationReason::Interrupted;
+        self.stop |= report.interrupted();
         let Some((error, score)) = scores else {
             self.best = Some((ds, report, f64::NAN));
             return false;
@@ -197,24 +200,40 @@ struct AttemptRun<'a> {
 /// the finite numbers), or none when the data have no rollouts and the run has one attempt.
 ///
 /// # Errors
-/// Several `attempts` on data without rollouts; a failed swept-area computation.
+/// Several `attempts` on data without rollouts.
 fn attempt_scores(
     ds: &DiffeoDs,
     demos: &TrainingData,
     selection: AttemptSelection,
     attempts: usize,
 ) -> Result<Option<(f64, f64)>> {
+    match rollout_scores(ds, demos, selection) {
+        Ok(scores) => Ok(Some(scores)),
+        // Without sampling intervals there is no rollout to judge a collapse by.
+        Err(_) if attempts == 1 => Ok(None),
+        Err(e) => Err(needs_rollouts(attempts, &e)),
+    }
+}
+
+/// The error of several `attempts` on data without rollouts (`why`).
+fn needs_rollouts(attempts: usize, why: &str) -> anyhow::Error {
+    anyhow!("attempts = {attempts} needs rollouts to compare: {why}")
+}
+
+/// An attempt's rollout error and its score by `selection` (infinite for a rollout that left
+/// the finite numbers), or why the data have no rollouts (no sampling intervals).
+fn rollout_scores(
+    ds: &DiffeoDs,
+    demos: &TrainingData,
+    selection: AttemptSelection,
+) -> std::result::Result<(f64, f64), String> {
     let scores = match selection {
         AttemptSelection::RolloutArea => diffeo_ds::rollout_error_and_area(ds, demos),
         AttemptSelection::Rollout => diffeo_ds::rollout_error(ds, demos).map(|e| (e, e)),
     };
     let (error, score) = match scores {
         Ok((e, s)) if e.is_finite() => (e, s),
-        // Without sampling intervals there is no rollout to judge a collapse by.
-        Err(DsError::InvalidConfig(_)) if attempts == 1 => return Ok(None),
-        Err(DsError::InvalidConfig(e)) => {
-            bail!("attempts = {attempts} needs rollouts to compare: {e}")
-        }
+        Err(DsError::InvalidConfig(e)) => return Err(e),
         // A rollout that left the finite numbers: the worst attempt, never the kept one.
         Ok(_) | Err(_) => (f64::INFINITY, f64::INFINITY),
     };
@@ -224,7 +243,7 @@ fn attempt_scores(
     } else {
         f64::INFINITY
     };
-    Ok(Some((error, score)))
+    Ok((error, score))
 }
 
 /// The threads a run of `settings` keeps busy, and so the CPUs to give it: its attempts side by

@@ -22,8 +22,8 @@ pub use data::{
     training_sets_of,
 };
 pub use score::{
-    DemoMetrics, Evaluation, MetricTable, MetricsFile, TrainingSummary, evaluate, rollout_2d,
-    rollout_flat, rollouts_csv, rollouts_csv_of,
+    DemoMetrics, Evaluation, MetricTable, MetricsFile, evaluate, rollout_2d, rollout_flat,
+    rollouts_csv, rollouts_csv_of,
 };
 
 /// A trained model and what training did.

@@ -2,7 +2,7 @@
 //! that record them.
 
 use anyhow::{Context, Result, bail};
-use diffeo_ds::{DiffeoDs, JacobianMode, RolloutConfig, TerminationReason, TrainReport};
+use diffeo_ds::{DiffeoDs, JacobianMode, RolloutConfig, TrainReport};
 use lasa_data::NormalizedSet;
 use serde::{Deserialize, Serialize};
 
@@ -173,45 +173,12 @@ pub struct MetricsFile {
     pub scale: f64,
     /// Rollout integrator and step.
     pub rollout: String,
-    /// Training summary, when the file comes from `train`.
+    /// What training did, when the file comes from `train`: the kept attempt's report, its
+    /// `seconds` summed over every attempt (attempts that trained side by side overlap, so the
+    /// run took less). Files written before the report was shared read too (see
+    /// [`TrainReport`]).
     #[serde(skip_serializing_if = "Option::is_none", default)]
-    pub training: Option<TrainingSummary>,
-}
-
-/// Short training summary for `metrics.json`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct TrainingSummary {
-    /// Loss before training.
-    pub initial_loss: f64,
-    /// Loss of the returned parameters.
-    pub final_loss: f64,
-    /// Adam steps run.
-    pub iterations_run: usize,
-    /// Why training stopped (`interrupted` after Ctrl-C).
-    pub termination: TerminationReason,
-    /// Seconds of training summed over every attempt (each attempt's wall-clock time; attempts
-    /// that trained side by side overlap, so the run took less).
-    pub seconds: f64,
-    /// (Adam step, monitored criterion) at every evaluation of the kept attempt.
-    #[serde(default)]
-    pub history: Vec<(usize, f64)>,
-    /// Index of the kept attempt (0 = the first seed; see `TrainSettings::attempts`).
-    #[serde(default)]
-    pub kept_attempt: usize,
-}
-
-impl From<&TrainReport> for TrainingSummary {
-    fn from(r: &TrainReport) -> Self {
-        Self {
-            initial_loss: r.initial_loss,
-            final_loss: r.final_train_loss,
-            iterations_run: r.iterations_run,
-            termination: r.termination,
-            seconds: r.seconds,
-            history: r.history.clone(),
-            kept_attempt: r.attempt,
-        }
-    }
+    pub training: Option<TrainReport>,
 }
 
 /// Demonstrations, reproductions and their scores.
@@ -350,4 +317,42 @@ pub fn rollouts_csv_of(
         }
     }
     t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use diffeo_ds::TerminationReason;
+
+    #[test]
+    fn a_metrics_file_written_before_the_report_was_shared_reads() {
+        // `train`'s metrics.json as it was written with `TrainingSummary` (a 3-D run: no SEA).
+        let m = r#"{"mse": 0.001, "sea": null, "dtw": 0.02, "endpoint_error": 0.003}"#;
+        let json = format!(
+            r#"{{"data": "a.csv, b.csv", "training_data": true, "dim": 3,
+                "normalized": {{"per_demo": [{m}], "mean": {m}}},
+                "task": {{"per_demo": [{m}], "mean": {m}}},
+                "unit": "m", "scale": 0.5, "rollout": "euler, dt = 0.01 s",
+                "training": {{"initial_loss": 0.5, "final_loss": 0.01, "iterations_run": 300,
+                    "termination": "iterations", "seconds": 12.5,
+                    "history": [[0, 0.4], [300, 0.02]], "kept_attempt": 1}}}}"#
+        );
+        let file: MetricsFile = serde_json::from_str(&json).unwrap();
+        assert!(file.normalized.mean.sea.is_nan());
+        let t = file.training.unwrap();
+        assert_eq!(
+            (t.final_loss, t.kept_attempt, t.iterations_run),
+            (0.01, 1, 300)
+        );
+        assert_eq!(t.termination, TerminationReason::Iterations);
+        assert_eq!(t.history, [(0, 0.4), (300, 0.02)]);
+        // What it writes now reads back.
+        let again = serde_json::to_string(&MetricsFile {
+            training: Some(t.clone()),
+            ..file
+        })
+        .unwrap();
+        let back: MetricsFile = serde_json::from_str(&again).unwrap();
+        assert_eq!(back.training.unwrap().history, t.history);
+    }
 }
