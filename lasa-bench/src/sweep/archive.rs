@@ -1,6 +1,9 @@
 //! The trials archive of a run directory, `DIR/trials.tar.xz` (made by
 //! `tar -cJf trials.tar.xz trials`, as the runs of `results/` keep their trials), read in place:
-//! once per sweep and directory, keeping only the members `trials/<name>.json`.
+//! once per sweep and directory, keeping only the members `trials/<name>.json`. A directory of
+//! several runs may keep all their trials in one archive, as `<run>/trials/<name>.json`
+//! (`results/levers-36`): a run directory `DIR/<run>` without an archive of its own reads them
+//! from there.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -13,7 +16,8 @@ use anyhow::{Context, Result, anyhow};
 /// The archive's file name in a run directory.
 pub const ARCHIVE: &str = "trials.tar.xz";
 
-/// The trial files of one archive: file name (`<job>.json`) → contents.
+/// The trial files of one archive: file name (`<job>.json`, or `<run>/<job>.json` for a run's
+/// trials in the archive of the directory above) → contents.
 type Members = HashMap<String, Vec<u8>>;
 
 /// One directory's archive once read: its members, or the message of why it could not be.
@@ -34,22 +38,38 @@ impl fmt::Debug for Archives {
 }
 
 impl Archives {
-    /// The contents of member `trials/<file>` of `dir`'s archive; none if `dir` has no
-    /// archive or the archive no such member.
+    /// The contents of member `trials/<file>` of `dir`'s archive or, if it has none, of member
+    /// `<run>/trials/<file>` of the archive of the directory above, `dir` being `<above>/<run>`;
+    /// none if neither has it.
     ///
     /// # Errors
-    /// An archive that exists but cannot be read (every call for it gives the same error).
+    /// An archive consulted that exists but cannot be read (every call for it gives the same
+    /// error).
     pub(super) fn member(&self, dir: &Path, file: &str) -> Result<Option<Vec<u8>>> {
-        let slot = self.slot(dir);
-        Ok(Self::members(&slot, dir)?.get(file).cloned())
+        let own = self.slot(dir);
+        if let Some(contents) = Self::members(&own, dir)?.get(file) {
+            return Ok(Some(contents.clone()));
+        }
+        let Some((above, run)) = above(dir) else {
+            return Ok(None);
+        };
+        let slot = self.slot(&above);
+        Ok(Self::members(&slot, &above)?
+            .get(&format!("{run}/{file}"))
+            .cloned())
     }
 
-    /// Reads `dir`'s archive if it has not been read.
+    /// Reads the archives [`member`](Self::member) may consult for `dir` if they have not been
+    /// read.
     ///
     /// # Errors
     /// As [`member`](Self::member).
     pub(super) fn load(&self, dir: &Path) -> Result<()> {
-        Self::members(&self.slot(dir), dir).map(|_| ())
+        Self::members(&self.slot(dir), dir)?;
+        if let Some((above, _)) = above(dir) {
+            Self::members(&self.slot(&above), &above)?;
+        }
+        Ok(())
     }
 
     /// `dir`'s slot, empty until its archive is read.
@@ -67,6 +87,18 @@ impl Archives {
     }
 }
 
+/// The directory above `dir` (`.` for a relative path of one component) and `dir`'s name in it.
+fn above(dir: &Path) -> Option<(PathBuf, String)> {
+    let run = dir.file_name()?.to_str()?.to_owned();
+    let above = dir.parent()?;
+    let above = if above.as_os_str().is_empty() {
+        Path::new(".")
+    } else {
+        above
+    };
+    Some((above.to_path_buf(), run))
+}
+
 /// The trial files of the archive at `path`; none if there is no file.
 fn read(path: &Path) -> Result<Members> {
     let file = match std::fs::File::open(path) {
@@ -82,7 +114,8 @@ fn read(path: &Path) -> Result<Members> {
     trial_members(&tar).with_context(|| format!("{} is not a readable tar archive", path.display()))
 }
 
-/// The members `trials/<name>.json` of the tar archive `tar`, by `<name>.json`.
+/// The members `trials/<name>.json` of the tar archive `tar`, by `<name>.json`, and
+/// `<run>/trials/<name>.json`, by `<run>/<name>.json`.
 fn trial_members(tar: &[u8]) -> Result<Members> {
     let mut archive = tar::Archive::new(tar);
     let mut members = Members::new();
@@ -103,21 +136,73 @@ fn trial_members(tar: &[u8]) -> Result<Members> {
     Ok(members)
 }
 
-/// `<name>.json` if `path` is `trials/<name>.json` (or `./trials/<name>.json`).
+/// `<name>.json` if `path` is `trials/<name>.json`, `<run>/<name>.json` if it is
+/// `<run>/trials/<name>.json` (either with a leading `./`).
 fn trial_name(path: &Path) -> Option<String> {
-    let mut parts = path.components().filter(|c| *c != Component::CurDir);
-    let (Some(Component::Normal(dir)), Some(Component::Normal(file)), None) =
-        (parts.next(), parts.next(), parts.next())
-    else {
-        return None;
+    let parts: Vec<&str> = path
+        .components()
+        .filter(|c| *c != Component::CurDir)
+        .map(|c| match c {
+            Component::Normal(part) => part.to_str(),
+            _ => None,
+        })
+        .collect::<Option<_>>()?;
+    let (run, dir, file) = match parts[..] {
+        [dir, file] => (None, dir, file),
+        [run, dir, file] => (Some(run), dir, file),
+        _ => return None,
     };
-    let file = file.to_str()?;
-    (dir == "trials" && file.ends_with(".json")).then(|| file.to_owned())
+    if dir != "trials" || !file.ends_with(".json") {
+        return None;
+    }
+    Some(match run {
+        Some(run) => format!("{run}/{file}"),
+        None => file.to_owned(),
+    })
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_trial_of_every_committed_archive_reads() {
+        // The runs of `results/`, as `--resume` and `--report-only` read them: the archive in
+        // place, then each member as a trial (with the key it was saved with).
+        let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results");
+        let mut archives = 0;
+        for dir in std::fs::read_dir(&results).unwrap() {
+            let dir = dir.unwrap().path();
+            if !dir.join(ARCHIVE).exists() {
+                continue;
+            }
+            archives += 1;
+            let members = read(&dir.join(ARCHIVE)).unwrap();
+            assert!(!members.is_empty(), "{}", dir.display());
+            let reader = Archives::default();
+            for name in members.keys() {
+                // A run's own trial, or one of `dir/<run>` (results/levers-36).
+                let (run_dir, file) = match name.split_once('/') {
+                    Some((run, file)) => (dir.join(run), file),
+                    None => (dir.clone(), name.as_str()),
+                };
+                let json = reader.member(&run_dir, file).unwrap();
+                let json = json.unwrap_or_else(|| panic!("{}: {name}", dir.display()));
+                let saved: serde_json::Value = serde_json::from_slice(&json).unwrap();
+                let key = saved["key"].as_str().unwrap();
+                let trial = crate::compare::trial_from_json(&json, key);
+                let trial = trial.unwrap_or_else(|| panic!("{}: {name}", dir.display()));
+                let (p, m) = (trial.protocol.name(), trial.method.name());
+                let stem = format!("{p}-{m}-{}-seed{}", trial.shape, trial.seed);
+                assert_eq!(format!("{stem}.json"), file);
+            }
+        }
+        assert!(
+            archives >= 8,
+            "{archives} archives in {}",
+            results.display()
+        );
+    }
 
     #[test]
     fn only_trials_json_members_are_kept() {
@@ -129,12 +214,25 @@ mod tests {
             trial_name(Path::new("./trials/a.json")).as_deref(),
             Some("a.json")
         );
+        // A run's trials in the archive of the directory above.
+        assert_eq!(
+            trial_name(Path::new("rk4x5/trials/a.json")).as_deref(),
+            Some("rk4x5/a.json")
+        );
+        assert_eq!(
+            trial_name(Path::new("./rk4x5/trials/a.json")).as_deref(),
+            Some("rk4x5/a.json")
+        );
         for other in [
             "trials",
             "trials/a.csv",
             "a.json",
-            "x/trials/a.json",
+            "x/a.json",
             "trials/x/a.json",
+            "y/x/trials/a.json",
+            "x/trials/a.csv",
+            "../trials/a.json",
+            "/trials/a.json",
         ] {
             assert_eq!(trial_name(Path::new(other)), None, "{other}");
         }

@@ -177,7 +177,9 @@ impl Sweep {
     /// The job's saved trial with this sweep's key, from the output directory or else from the
     /// [`reuse_from`](Self::reuse_from) directories; none if none holds one. In each directory
     /// the trial is the file `trials/<job>.json` or, if there is no such file, the member of
-    /// that name of the archive `trials.tar.xz` (read on first use, once per sweep).
+    /// that name of the archive `trials.tar.xz` (read on first use, once per sweep), or else
+    /// the member `<run>/trials/<job>.json` of the archive of the directory above, the
+    /// directory being `<above>/<run>` (several runs in one archive, as `results/levers-36`).
     ///
     /// # Errors
     /// An archive consulted that exists but cannot be read (not xz, truncated, not tar).
