@@ -95,72 +95,90 @@ pub fn train_ds(
         finish(run)
     };
 
-    let mut kept = Kept {
-        best: None,
-        any_sound: false,
-        seconds: 0.0,
-        stop: false,
-        sound_below: settings.collapse_fraction * spread,
-    };
+    let sound_below = settings.collapse_fraction * spread;
+    // The attempts of one wave train side by side.
+    let wave_end = |wave: usize| (wave + side_by_side).min(settings.attempts);
     let prefix = settings.select_after;
-    let mut next = settings.attempts;
-    if settings.attempts > 1 && prefix > 0 && prefix < settings.iterations {
-        // Successive halving: every attempt trains the prefix, the best goes on alone.
-        let mut runs: Vec<(AttemptRun<'_>, f64)> = Vec::new();
-        for wave in (0..settings.attempts).step_by(side_by_side) {
-            if observer.stopped() {
-                break;
-            }
-            let end = (wave + side_by_side).min(settings.attempts);
-            let scored = run_side_by_side(wave..end, &|attempt| {
+    let (mut kept, mut go_on, mut next) =
+        if settings.attempts > 1 && prefix > 0 && prefix < settings.iterations {
+            // Successive halving: every attempt trains the prefix, the best goes on alone.
+            let prefix_run = |attempt: usize| -> Result<(AttemptRun<'_>, f64)> {
                 let mut run = start(attempt)?;
                 advance(&mut run, prefix)?;
                 let (_, score) = run.session.with_best(compared).context("training")??;
                 Ok((run, score))
-            });
-            for outcome in scored {
-                runs.push(outcome?);
+            };
+            // The first wave always trains (nothing has asked to stop yet); it leads the others.
+            let (first, mut outcomes) = run_side_by_side(0, wave_end(0), &prefix_run);
+            let mut leader = first?;
+            let mut behind = Vec::new();
+            let mut wave = 0;
+            loop {
+                for outcome in outcomes {
+                    let run = outcome?;
+                    // Strictly lower: of equal scores the first attempt leads.
+                    if run.1.total_cmp(&leader.1).is_lt() {
+                        behind.push(std::mem::replace(&mut leader, run).0);
+                    } else {
+                        behind.push(run.0);
+                    }
+                }
+                wave += side_by_side;
+                if wave >= settings.attempts || observer.stopped() {
+                    break;
+                }
+                let (first, others) = run_side_by_side(wave, wave_end(wave), &prefix_run);
+                outcomes = std::iter::once(first).chain(others).collect();
             }
-        }
-        let winner = (0..runs.len())
-            .min_by(|&a, &b| runs[a].1.total_cmp(&runs[b].1))
-            .expect("at least two attempts");
-        let (mut going_on, _) = runs.swap_remove(winner);
-        for (run, _) in runs {
-            // The others end at the prefix: only their time counts.
-            kept.seconds += run.session.finish().context("training")?.1.seconds;
-        }
-        if !observer.stopped() {
-            advance(&mut going_on, settings.iterations)?;
-        }
-        kept.keep(finish(going_on)?);
-    } else {
-        next = 0;
-    }
-    'waves: while next < settings.attempts + settings.restarts {
+            let (mut going_on, _) = leader;
+            let mut seconds = 0.0;
+            for run in behind {
+                // The others end at the prefix: only their time counts.
+                seconds += run.session.finish().context("training")?.1.seconds;
+            }
+            if !observer.stopped() {
+                advance(&mut going_on, settings.iterations)?;
+            }
+            let (kept, go_on) = Kept::new(finish(going_on)?, seconds, sound_below);
+            (kept, go_on, settings.attempts)
+        } else {
+            let (first, others) = run_side_by_side(0, wave_end(0), &full);
+            let (mut kept, mut go_on) = Kept::new(first?, 0.0, sound_below);
+            for outcome in others {
+                if !go_on {
+                    break;
+                }
+                go_on = kept.keep(outcome?);
+            }
+            (kept, go_on, wave_end(0))
+        };
+    while go_on && next < settings.attempts + settings.restarts {
         if kept.stop || (kept.any_sound && next >= settings.attempts) {
             break;
         }
         let end = if next < settings.attempts {
-            (next + side_by_side).min(settings.attempts)
+            wave_end(next)
         } else {
             next + 1
         };
-        for outcome in run_side_by_side(next..end, &full) {
-            if !kept.keep(outcome?) {
-                break 'waves;
+        let (first, others) = run_side_by_side(next, end, &full);
+        for outcome in std::iter::once(first).chain(others) {
+            go_on = kept.keep(outcome?);
+            if !go_on {
+                break;
             }
         }
         next = end;
     }
-    let (ds, mut report, _) = kept.best.expect("at least one attempt ran");
+    let (ds, mut report, _) = kept.best;
     report.seconds = kept.seconds;
     Ok((ds, report))
 }
 
 /// The best attempt of a run so far, and what decides whether more are trained.
 struct Kept {
-    best: Option<(DiffeoDs, TrainReport, f64)>,
+    /// The model, its report and its score by `select_by` (NaN without rollouts).
+    best: (DiffeoDs, TrainReport, f64),
     /// Whether an attempt fitted its demonstrations (no restart is needed).
     any_sound: bool,
     /// Training seconds of every attempt so far.
@@ -172,6 +190,20 @@ struct Kept {
 }
 
 impl Kept {
+    /// The first finished attempt, after `seconds` of other training, kept; and whether more
+    /// may be compared with it (false when the data have no rollouts to compare by).
+    fn new(first: Attempt, seconds: f64, sound_below: f64) -> (Self, bool) {
+        let Attempt { ds, report, scores } = first;
+        let kept = Self {
+            seconds: seconds + report.seconds,
+            stop: report.interrupted(),
+            any_sound: scores.is_some_and(|(error, _)| error <= sound_below),
+            best: (ds, report, scores.map_or(f64::NAN, |(_, score)| score)),
+            sound_below,
+        };
+        (kept, scores.is_some())
+    }
+
     /// Folds a finished attempt in; false when the data have no rollouts to compare by (it is
     /// then the only attempt, and kept).
     fn keep(&mut self, outcome: Attempt) -> bool {
@@ -179,11 +211,11 @@ impl Kept {
         self.seconds += report.seconds;
         self.stop |= report.interrupted();
         let Some((error, score)) = scores else {
-            self.best = Some((ds, report, f64::NAN));
+            self.best = (ds, report, f64::NAN);
             return false;
         };
-        if self.best.as_ref().is_none_or(|(_, _, s)| score < *s) {
-            self.best = Some((ds, report, score));
+        if score < self.best.2 {
+            self.best = (ds, report, score);
         }
         self.any_sound |= error <= self.sound_below;
         true
@@ -306,7 +338,8 @@ impl<O: FnMut(usize, &Progress) -> ControlFlow<()>> SharedObserver<O> {
 /// Stack of a thread that trains an attempt (the calling thread's own is the platform's).
 const ATTEMPT_STACK_BYTES: usize = 64 << 20;
 
-/// Runs `run` for every index of `attempts` at once; the outcomes in index order.
+/// Runs `run` for the attempts `first..end` at once (`first` also when the range is empty):
+/// the first one's outcome and the others' in index order.
 ///
 /// On one of rayon's workers (a `lasa-bench` job, say) the attempts are rayon tasks, so that
 /// a worker waiting for them keeps taking work (threads of their own would need workers for
@@ -314,31 +347,35 @@ const ATTEMPT_STACK_BYTES: usize = 64 << 20;
 /// thread (so that an observer that must run there, Python's signal check, still sees steps)
 /// and the others on threads of their own.
 fn run_side_by_side<T: Send>(
-    attempts: std::ops::Range<usize>,
+    first: usize,
+    end: usize,
     run: &(impl Fn(usize) -> Result<T> + Sync),
-) -> Vec<Result<T>> {
+) -> (Result<T>, Vec<Result<T>>) {
     if rayon::current_thread_index().is_some() {
-        return attempts.into_par_iter().map(run).collect();
+        return rayon::join(
+            || run(first),
+            || (first + 1..end).into_par_iter().map(run).collect(),
+        );
     }
-    let first = attempts.start;
     std::thread::scope(|scope| {
-        let others: Vec<_> = (first + 1..attempts.end)
+        let others: Vec<_> = (first + 1..end)
             .map(|attempt| {
                 std::thread::Builder::new()
                     .stack_size(ATTEMPT_STACK_BYTES)
                     .spawn_scoped(scope, move || run(attempt))
             })
             .collect();
-        let mut out = vec![run(first)];
-        for handle in others {
-            out.push(match handle {
+        let first = run(first);
+        let others = others
+            .into_iter()
+            .map(|handle| match handle {
                 Ok(h) => h
                     .join()
                     .unwrap_or_else(|panic| std::panic::resume_unwind(panic)),
                 Err(e) => Err(anyhow::Error::new(e).context("could not start an attempt's thread")),
-            });
-        }
-        out
+            })
+            .collect();
+        (first, others)
     })
 }
 
