@@ -10,6 +10,14 @@ use super::{
 };
 use crate::optim::{Adam, AdamConfig, clip_grad_norm};
 
+/// A step before it is taken.
+enum Proposal {
+    /// The step's loss and the parameters after it, all finite.
+    Finite { loss: f64, params: Vec<f64> },
+    /// A non-finite loss or gradient (`loss_not_finite`), or non-finite stepped parameters.
+    NonFinite { loss_not_finite: bool },
+}
+
 /// The kept parameters and what patience counts.
 struct KeepBest {
     params: Vec<f64>,
@@ -160,99 +168,29 @@ impl<O: Objective, S: Selection<O>, N: NonFinitePolicy> Run<O, S, N> {
         mut observer: impl FnMut(&Progress) -> ControlFlow<()>,
     ) -> Result<(), TrainError<O::Error, N::Failure>> {
         let start = Instant::now();
-        let (config, n) = (self.config, self.config.iterations);
+        let n = self.config.iterations;
         let elapsed = |s: &Self| Duration::from_secs_f64(s.seconds) + start.elapsed();
         let mut it = self.iterations_run;
         while it < steps.min(n) && self.ended.is_none() {
-            let lr = config.learning_rate * config.schedule.factor(it, n) * self.backoff;
-            let step = self.objective.loss_and_gradient(it)?;
-            let loss_not_finite = step.is_none();
-            let mut next = None;
-            if let Some((value, mut grad)) = step {
-                if let Scoring::StepLoss = config.selection {
-                    self.best.record(it, Some(Score::of(value)), &self.params);
+            let lr = self.config.learning_rate * self.config.schedule.factor(it, n) * self.backoff;
+            let value = match self.propose(it, lr)? {
+                Proposal::Finite { loss, params } => {
+                    self.accept(params)?;
+                    loss
                 }
-                if let WeightDecay::L2(l) = config.weight_decay {
-                    grad.iter_mut()
-                        .zip(&self.params)
-                        .for_each(|(g, p)| *g += l * p);
-                }
-                if let Some(c) = config.grad_clip {
-                    clip_grad_norm(&mut grad, c);
-                }
-                let mut stepped = self.params.clone();
-                self.adam.config.lr = lr;
-                self.adam.step(&mut stepped, &grad);
-                if stepped.iter().all(|p| p.is_finite()) {
-                    next = Some((value, stepped));
-                }
-            }
-            let value = match next {
-                Some((value, stepped)) => {
-                    self.objective.update(&stepped)?;
-                    self.params = stepped;
-                    self.retries = 0;
-                    if let Some((beta, avg)) = &mut self.average {
-                        for (a, p) in avg.iter_mut().zip(&self.params) {
-                            *a = *beta * *a + (1.0 - *beta) * p;
-                        }
+                Proposal::NonFinite { loss_not_finite } => {
+                    match self.reject(it, lr, loss_not_finite)? {
+                        Some(value) => value,
+                        None => break,
                     }
-                    value
                 }
-                None => match config.non_finite.react(&NonFiniteStep {
-                    iteration: it,
-                    retries: self.retries + 1,
-                    loss_not_finite,
-                    learning_rate: lr,
-                }) {
-                    Verdict::Fail(failure) => return Err(TrainError::NonFinite(failure)),
-                    Verdict::End => {
-                        self.ended = Some(TerminationReason::NonFinite);
-                        break;
-                    }
-                    Verdict::Rollback { give_up } => {
-                        self.retries += 1;
-                        self.rollbacks += 1;
-                        self.backoff *= 0.5;
-                        self.objective.restore(&self.params)?;
-                        self.adam.reset();
-                        if let Some(failure) = give_up {
-                            self.objective.restore(&self.best.params)?;
-                            return Err(TrainError::NonFinite(failure));
-                        }
-                        f64::NAN
-                    }
-                },
             };
             self.iterations_run = it + 1;
-            let over_budget = config
+            let over_budget = self
+                .config
                 .budget_seconds
                 .is_some_and(|b| elapsed(self).as_secs_f64() >= b);
-            if let Scoring::Every {
-                every,
-                criterion,
-                recoverable,
-            } = config.selection
-                && ((it + 1).is_multiple_of(every) || it + 1 == n || over_budget)
-            {
-                // With averaging, θ̄ is scored (and kept), then the steps go on from θ.
-                let scored = match &self.average {
-                    Some((_, avg)) => {
-                        self.objective.restore(avg)?;
-                        avg
-                    }
-                    None => &self.params,
-                };
-                let score = match criterion(&mut self.objective) {
-                    Ok(s) => Some(s),
-                    Err(e) if recoverable(&e) => None,
-                    Err(e) => return Err(e.into()),
-                };
-                self.best.record(it + 1, score, scored);
-                if self.average.is_some() {
-                    self.objective.restore(&self.params)?;
-                }
-            }
+            self.score_if_due(it + 1, over_budget)?;
             let progress = Progress {
                 iteration: it + 1,
                 iterations: n,
@@ -261,15 +199,8 @@ impl<O: Objective, S: Selection<O>, N: NonFinitePolicy> Run<O, S, N> {
                 learning_rate: lr,
                 elapsed: elapsed(self),
             };
-            if observer(&progress).is_break() {
-                self.ended = Some(TerminationReason::Interrupted);
-            } else if over_budget {
-                self.ended = Some(TerminationReason::Budget);
-            } else if config.patience.is_some_and(|p| self.best.evals_since >= p) {
-                self.ended = Some(TerminationReason::Patience);
-            } else if it + 1 == n {
-                self.ended = Some(TerminationReason::Iterations);
-            }
+            let interrupted = observer(&progress).is_break();
+            self.ended = self.ending(it + 1, interrupted, over_budget);
             it += 1;
         }
         if n == 0 {
@@ -277,6 +208,154 @@ impl<O: Objective, S: Selection<O>, N: NonFinitePolicy> Run<O, S, N> {
         }
         self.seconds += start.elapsed().as_secs_f64();
         Ok(())
+    }
+
+    /// Step `it` at rate `lr` proposed: the loss and gradient (the step's loss recorded with
+    /// [`StepLoss`]), L2 decay and clipping applied, and Adam's step taken on a copy of the
+    /// parameters.
+    fn propose(
+        &mut self,
+        it: usize,
+        lr: f64,
+    ) -> Result<Proposal, TrainError<O::Error, N::Failure>> {
+        let config = self.config;
+        let Some((loss, mut grad)) = self.objective.loss_and_gradient(it)? else {
+            return Ok(Proposal::NonFinite {
+                loss_not_finite: true,
+            });
+        };
+        if let Scoring::StepLoss = config.selection {
+            self.best.record(it, Some(Score::of(loss)), &self.params);
+        }
+        if let WeightDecay::L2(l) = config.weight_decay {
+            grad.iter_mut()
+                .zip(&self.params)
+                .for_each(|(g, p)| *g += l * p);
+        }
+        if let Some(c) = config.grad_clip {
+            clip_grad_norm(&mut grad, c);
+        }
+        let mut params = self.params.clone();
+        self.adam.config.lr = lr;
+        self.adam.step(&mut params, &grad);
+        Ok(if params.iter().all(|p| p.is_finite()) {
+            Proposal::Finite { loss, params }
+        } else {
+            Proposal::NonFinite {
+                loss_not_finite: false,
+            }
+        })
+    }
+
+    /// Takes a finite step's `params`, and folds them into the average.
+    fn accept(&mut self, params: Vec<f64>) -> Result<(), TrainError<O::Error, N::Failure>> {
+        self.objective.update(&params)?;
+        self.params = params;
+        self.retries = 0;
+        if let Some((beta, avg)) = &mut self.average {
+            for (a, p) in avg.iter_mut().zip(&self.params) {
+                *a = *beta * *a + (1.0 - *beta) * p;
+            }
+        }
+        Ok(())
+    }
+
+    /// What the non-finite policy makes of a non-finite step `it`: the step's loss (NaN) after
+    /// a rollback, none when the run ends there, or the policy's failure.
+    fn reject(
+        &mut self,
+        it: usize,
+        lr: f64,
+        loss_not_finite: bool,
+    ) -> Result<Option<f64>, TrainError<O::Error, N::Failure>> {
+        let step = NonFiniteStep {
+            iteration: it,
+            retries: self.retries + 1,
+            loss_not_finite,
+            learning_rate: lr,
+        };
+        match self.config.non_finite.react(&step) {
+            Verdict::Fail(failure) => Err(TrainError::NonFinite(failure)),
+            Verdict::End => {
+                self.ended = Some(TerminationReason::NonFinite);
+                Ok(None)
+            }
+            Verdict::Rollback { give_up } => {
+                self.retries += 1;
+                self.rollbacks += 1;
+                self.backoff *= 0.5;
+                self.objective.restore(&self.params)?;
+                self.adam.reset();
+                if let Some(failure) = give_up {
+                    self.objective.restore(&self.best.params)?;
+                    return Err(TrainError::NonFinite(failure));
+                }
+                Ok(Some(f64::NAN))
+            }
+        }
+    }
+
+    /// With [`Every`](super::Every), scores the parameters after `steps_run` steps when an
+    /// evaluation is due (every `every` steps, the last step, or over the budget).
+    fn score_if_due(
+        &mut self,
+        steps_run: usize,
+        over_budget: bool,
+    ) -> Result<(), TrainError<O::Error, N::Failure>> {
+        let config = self.config;
+        let Scoring::Every {
+            every,
+            criterion,
+            recoverable,
+        } = config.selection
+        else {
+            return Ok(());
+        };
+        if !(steps_run.is_multiple_of(every) || steps_run == config.iterations || over_budget) {
+            return Ok(());
+        }
+        // With averaging, θ̄ is scored (and kept), then the steps go on from θ.
+        let scored = match &self.average {
+            Some((_, avg)) => {
+                self.objective.restore(avg)?;
+                avg
+            }
+            None => &self.params,
+        };
+        let score = match criterion(&mut self.objective) {
+            Ok(s) => Some(s),
+            Err(e) if recoverable(&e) => None,
+            Err(e) => return Err(e.into()),
+        };
+        self.best.record(steps_run, score, scored);
+        if self.average.is_some() {
+            self.objective.restore(&self.params)?;
+        }
+        Ok(())
+    }
+
+    /// Why the run ends after `steps_run` steps, if it does.
+    fn ending(
+        &self,
+        steps_run: usize,
+        interrupted: bool,
+        over_budget: bool,
+    ) -> Option<TerminationReason> {
+        if interrupted {
+            Some(TerminationReason::Interrupted)
+        } else if over_budget {
+            Some(TerminationReason::Budget)
+        } else if self
+            .config
+            .patience
+            .is_some_and(|p| self.best.evals_since >= p)
+        {
+            Some(TerminationReason::Patience)
+        } else if steps_run == self.config.iterations {
+            Some(TerminationReason::Iterations)
+        } else {
+            None
+        }
     }
 
     /// Ends the run: with [`StepLoss`] a run that completed its steps scores its last
