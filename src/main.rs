@@ -35,6 +35,8 @@ enum Command {
     Field(cli::field::FieldArgs),
     /// Train and evaluate many LASA shapes × seeds; tables and a box plot.
     LasaBench(lasa_bench::sweep::SweepArgs),
+    /// The learned fields of many LASA shapes in one PNG, from `lasa-bench --save-models`.
+    FieldsGrid(cli::fields_grid::FieldsGridArgs),
     /// The paper's ablations: solvers, architectures, Jacobian computation.
     Ablate(cli::ablate::AblateArgs),
     /// Franka (Panda or FR3) forward kinematics: pose (row-major 4×4) and 6×7 Jacobian as JSON.
@@ -67,6 +69,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => cli::eval::run(args),
         Command::Field(args) => cli::field::run(args),
         Command::LasaBench(args) => cli::bench::run(args),
+        Command::FieldsGrid(args) => cli::fields_grid::run(args),
         Command::Ablate(args) => cli::ablate::run(args),
         Command::Fk(args) => cli::kin::run_fk(args),
         Command::Ik(args) => cli::kin::run_ik(args),

@@ -235,3 +235,22 @@ fn a_closed_pipe_ends_the_command_quietly() {
     );
     assert!(err.is_empty(), "{err}");
 }
+
+#[test]
+fn fields_grid_without_models_names_the_file_it_looked_for() {
+    let dir = std::env::temp_dir().join(format!("odemorph-fields-grid-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let out = dir.join("grid.png");
+    let err = stderr_line(&odemorph(&[
+        "fields-grid",
+        "--models",
+        dir.to_str().unwrap(),
+        "--shapes",
+        "Sine",
+        "--out",
+        out.to_str().unwrap(),
+    ]));
+    assert!(err.contains("no model of Sine"), "{err}");
+    assert!(err.contains("reproduction-ode-Sine-seed0.json"), "{err}");
+    assert!(!out.exists());
+}

@@ -18,7 +18,7 @@ use anyhow::{Context, Result, bail};
 use baselines::{Demonstration, DmpConfig, DmpScaling, MotionModel, SdsEfConfig};
 use clap::ValueEnum;
 use clap::builder::PossibleValue;
-use diffeo_ds::TerminationReason;
+use diffeo_ds::{DataRecord, DiffeoDs, Normalization, TerminationReason};
 use lasa_data::{Demo, DemoSplit, Shape, ShapeData};
 use serde::{Deserialize, Serialize};
 
@@ -235,6 +235,11 @@ pub struct BenchShape {
     /// The equilibrium every method is given: the origin (project) or the common end point of
     /// the demonstrations (official).
     pub goal: [f64; 2],
+    /// What a model file of the ODE method trained on these data records
+    /// ([`BenchShape::saved_model`]): the normalisation back to millimetres and the data
+    /// record. The project's preprocessing only: the release's per-axis scaling is not a
+    /// uniform [`Normalization`], so a model trained on it records neither.
+    pub model_frame: Option<(Normalization, DataRecord)>,
 }
 
 impl BenchShape {
@@ -246,10 +251,17 @@ impl BenchShape {
         match preprocessing {
             Preprocessing::Project => {
                 let normalized = learn::pipeline::load_project_data(shape)?;
+                let normalization = Normalization {
+                    scale: normalized.scale,
+                    offset: normalized.origin.to_vec(),
+                    unit: "mm".into(),
+                };
+                let record = learn::demos::Demonstrations::lasa(shape)?.record;
                 Ok(Self {
                     shape,
                     data: normalized.data,
                     goal: [0.0, 0.0],
+                    model_frame: Some((normalization, record)),
                 })
             }
             Preprocessing::Official => {
@@ -257,6 +269,21 @@ impl BenchShape {
                     lasa_data::load(shape).with_context(|| format!("loading shape {shape}"))?;
                 official(&raw)
             }
+        }
+    }
+
+    /// `ds`, trained on these data, as a model file holds it: with the normalisation and the
+    /// data record of [`model_frame`](Self::model_frame) (none of either under the official
+    /// preprocessing).
+    pub fn saved_model(&self, ds: DiffeoDs) -> diffeo_ds::SavedModel {
+        let (normalization, data) = match &self.model_frame {
+            Some((n, r)) => (Some(n.clone()), Some(r.clone())),
+            None => (None, None),
+        };
+        diffeo_ds::SavedModel {
+            ds,
+            normalization,
+            data,
         }
     }
 }
@@ -298,6 +325,7 @@ fn official(raw: &ShapeData) -> Result<BenchShape> {
             demos,
         },
         goal: [goal[0], goal[1]],
+        model_frame: None,
     })
 }
 
@@ -505,6 +533,10 @@ pub struct MethodRun {
     /// The rollouts, one per scored demonstration (not serialised: see the rollout CSVs).
     #[serde(skip)]
     pub repros: Vec<Vec<[f64; 2]>>,
+    /// ODE method only: the trained system the rollouts came from (not serialised: a sweep
+    /// with `--save-models` writes it as a model file, [`BenchShape::saved_model`]).
+    #[serde(skip)]
+    pub model: Option<DiffeoDs>,
 }
 
 /// Trains `method` on `shape` under `protocol` with `seed` and scores its rollouts. `stop` is
@@ -553,6 +585,7 @@ pub fn run_method(
         restarts: fitted.restarts,
         monitor_history: fitted.monitor_history,
         repros: fitted.repros,
+        model: fitted.model,
     })
 }
 
@@ -600,6 +633,8 @@ struct Fitted {
     restarts: usize,
     /// ODE method: the monitored criterion of the kept attempt.
     monitor_history: Vec<(usize, f64)>,
+    /// ODE method: the trained system.
+    model: Option<DiffeoDs>,
 }
 
 impl MethodKind {
@@ -643,6 +678,7 @@ fn fit_ode(input: &FitInput<'_>) -> Result<Fitted> {
         fit_seconds,
         restarts: report.attempt,
         monitor_history: report.history,
+        model: Some(ds),
         ..Fitted::default()
     })
 }

@@ -2,6 +2,7 @@
 
 pub mod ablation;
 pub mod compare;
+pub mod fields;
 pub mod plot;
 pub mod report;
 pub mod stats;

@@ -488,6 +488,7 @@ mod tests {
                 restarts: 0,
                 monitor_history: Vec::new(),
                 repros: Vec::new(),
+                model: None,
             },
         }
     }

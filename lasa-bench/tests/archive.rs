@@ -62,6 +62,7 @@ fn trial_json(job: &Job, key: &str, fit_seconds: f64) -> Vec<u8> {
             restarts: 0,
             monitor_history: Vec::new(),
             repros: Vec::new(),
+            model: None,
         },
     };
     serde_json::to_vec_pretty(&trial).unwrap()

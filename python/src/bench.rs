@@ -139,10 +139,12 @@ impl Sweep {
     }
 
     /// The job's saved trial with this sweep's settings, as its figures, or `None`; from
-    /// `trials/` or `trials.tar.xz`. Raises `ValueError` for an archive that cannot be read.
+    /// `trials/` or `trials.tar.xz`. With `--save-models`, an ODE job's trial counts only if
+    /// its model file is in `OUT/models/` too (else the job must run again to get its model).
+    /// Raises `ValueError` for an archive that cannot be read.
     fn saved<'py>(&self, py: Python<'py>, job: JobTuple) -> PyResult<Option<Bound<'py, PyDict>>> {
         let job = self.job(&job)?;
-        py.detach(|| self.plan.saved(&job))
+        py.detach(|| self.plan.reusable(&job))
             .map_err(errors::pipeline)?
             .map(|trial| figures(py, &job, &trial))
             .transpose()

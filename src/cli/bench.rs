@@ -40,7 +40,7 @@ pub fn run(args: &SweepArgs) -> Result<()> {
         .map(|job| {
             // Saved trials are read only when they may be reused.
             let found = (args.resume || args.report_only)
-                .then(|| sweep.saved(job))
+                .then(|| sweep.reusable(job))
                 .transpose()?
                 .flatten();
             let trial = match found {

@@ -22,6 +22,7 @@ pub mod bench;
 pub mod check;
 pub mod eval;
 pub mod field;
+pub mod fields_grid;
 pub mod kin;
 pub mod ode;
 pub mod reach;

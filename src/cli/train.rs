@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use clap::Args;
-use diffeo_ds::{DiffeoDs, JacobianMode, TerminationReason};
-use lasa_bench::plot::{self, FieldFigure, ProjectionFigure};
+use diffeo_ds::{DiffeoDs, TerminationReason};
+use lasa_bench::plot::{self, FieldFigure, FieldPanel, ProjectionFigure};
 use lasa_data::EndTolerance;
 use learn::demos::{Demonstrations, FileOptions, FrameChoice};
 use learn::pipeline::{self, Evaluation, TrainingSummary};
@@ -206,44 +206,12 @@ pub fn write_outputs(out: &Path, ds: &DiffeoDs, eval: &Evaluation) -> Result<()>
 
 /// Renders the Fig. 5-style picture of the learned field with demos and reproductions.
 pub fn field_figure(ds: &DiffeoDs, eval: &Evaluation, stem: &Path) -> Result<()> {
-    let (demos, repros) = (eval.demos_2d(), eval.repros_2d());
-    let pts = demos.iter().chain(&repros).flatten();
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for p in pts.chain(std::iter::once(&[0.0, 0.0])) {
-        for k in 0..2 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-3);
-    let margin = 0.12 * span;
-    let bounds = (
-        [lo[0] - margin, hi[0] + margin],
-        [lo[1] - margin, hi[1] + margin],
-    );
-    let n = 80;
-    let mut xs = Vec::with_capacity(2 * n * n);
-    for j in 0..n {
-        for i in 0..n {
-            xs.push(bounds.0[0] + (bounds.0[1] - bounds.0[0]) * i as f64 / (n - 1) as f64);
-            xs.push(bounds.1[0] + (bounds.1[1] - bounds.1[0]) * j as f64 / (n - 1) as f64);
-        }
-    }
-    let f = ds
-        .velocities(&xs, JacobianMode::Tangent)
-        .context("evaluating the field on the plot grid")?;
-    let grid: Vec<[f64; 2]> = f.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
     let fig = FieldFigure {
         title: format!(
             "{}: learned field, MSE {:.2e}, SEA {:.2e} (normalised)",
             eval.metrics.data, eval.metrics.normalized.mean.mse, eval.metrics.normalized.mean.sea
         ),
-        bounds,
-        n,
-        grid: &grid,
-        demos: &demos,
-        repros: &repros,
-        target: [ds.target()[0], ds.target()[1]],
+        panel: FieldPanel::of_model(ds, eval.demos_2d(), eval.repros_2d())?,
     };
     plot::write_figure(stem, (900, 760), &fig)?;
     Ok(())

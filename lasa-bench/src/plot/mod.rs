@@ -1,8 +1,9 @@
-//! Figures with `plotters`: the learned field (paper Fig. 5, [`FieldFigure`]; its streamlines
-//! are [`crate::streamlines`]'s), box plots (Fig. 6, [`BoxFigure`]; quartiles from
-//! [`crate::stats`]), paths in more than two dimensions ([`ProjectionFigure`]) and the ablation scatter charts ([`ScatterFigure`]), one file each. Text
-//! uses the bundled DejaVu Sans (no system font library needed). Every figure is written as
-//! PNG and SVG, each atomically.
+//! Figures with `plotters`: the learned field (paper Fig. 5, [`FieldFigure`], and a grid of
+//! them, [`FieldGrid`]; their streamlines are [`crate::streamlines`]'s), box plots (Fig. 6,
+//! [`BoxFigure`]; quartiles from [`crate::stats`]), paths in more than two dimensions
+//! ([`ProjectionFigure`]) and the ablation scatter charts ([`ScatterFigure`]), one file each.
+//! Text uses the bundled DejaVu Sans (no system font library needed). Every figure is written
+//! as PNG and SVG, each atomically; the grid of fields ([`FieldGrid`]) as PNG alone.
 
 use std::path::{Path, PathBuf};
 use std::sync::Once;
@@ -17,7 +18,7 @@ mod projections;
 mod scatter;
 
 pub use boxes::{BoxChart, BoxFigure, BoxGroup, box_panel};
-pub use field::FieldFigure;
+pub use field::{Background, FieldFigure, FieldGrid, FieldPanel, PanelStyle};
 pub use projections::ProjectionFigure;
 pub use scatter::{LabelledPoint, ScatterFigure, labelled_scatter};
 
@@ -43,29 +44,15 @@ pub trait Figure {
         DB::ErrorType: 'static;
 }
 
-/// Writes `figure` to `stem.png` and `stem.svg` (atomically: a temporary sibling, then a
-/// rename). Returns the two paths.
+/// Writes `figure` to `stem.png` ([`write_png`]) and `stem.svg`, each atomically (a
+/// temporary sibling, then a rename). Returns the two paths.
 ///
 /// # Errors
 /// Drawing or file errors, naming the file.
 pub fn write_figure(stem: &Path, size: (u32, u32), figure: &impl Figure) -> Result<[PathBuf; 2]> {
-    ensure_font();
     let png = stem.with_extension("png");
     let svg = stem.with_extension("svg");
-    let dir = png.parent().unwrap_or(Path::new("."));
-    let name = png
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_else(|| "figure".into());
-    let tmp = dir.join(format!(".{name}.{}.tmp.png", std::process::id()));
-    {
-        let root = BitMapBackend::new(&tmp, size).into_drawing_area();
-        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
-        figure.draw(&root)?;
-        root.present()
-            .map_err(|e| anyhow!("cannot write {}: {e}", png.display()))?;
-    }
-    std::fs::rename(&tmp, &png).with_context(|| format!("cannot write {}", png.display()))?;
+    write_png(&png, size, figure)?;
     let mut text = String::new();
     {
         let root = SVGBackend::with_string(&mut text, size).into_drawing_area();
@@ -75,6 +62,77 @@ pub fn write_figure(stem: &Path, size: (u32, u32), figure: &impl Figure) -> Resu
     }
     diffeo_ds::write_atomically(&svg, text.as_bytes())?;
     Ok([png, svg])
+}
+
+/// Writes `figure` as a PNG of `size` pixels to `path`, atomically ([`encode_png`]: lossless,
+/// as small as the encoder makes it). A figure too large for SVG (a grid of fields has
+/// 190 000 background cells) is written with this alone.
+///
+/// # Errors
+/// Drawing or file errors, naming the file.
+pub fn write_png(path: &Path, size: (u32, u32), figure: &impl Figure) -> Result<()> {
+    ensure_font();
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        figure.draw(&root)?;
+        root.present()
+            .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    }
+    let bytes = encode_png(&rgb, size).with_context(|| format!("encoding {}", path.display()))?;
+    diffeo_ds::write_atomically(path, &bytes)?;
+    Ok(())
+}
+
+/// The PNG of an 8-bit RGB image (`rgb`: row-major, 3 bytes a pixel, `size` = (width,
+/// height)): with a palette when it has at most 256 colours (one byte a pixel, unfiltered),
+/// else RGB with adaptive filtering; the strongest deflate. Lossless: decoding gives `rgb`.
+///
+/// # Errors
+/// A buffer that is not `width × height × 3` bytes; an encoder failure.
+pub fn encode_png(rgb: &[u8], size: (u32, u32)) -> Result<Vec<u8>> {
+    let (w, h) = size;
+    anyhow::ensure!(
+        rgb.len() == w as usize * h as usize * 3,
+        "{} bytes are not a {w} × {h} RGB image",
+        rgb.len()
+    );
+    let mut palette: Vec<[u8; 3]> = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    let mut indexed = Vec::with_capacity(rgb.len() / 3);
+    for px in rgb.chunks_exact(3) {
+        let c = [px[0], px[1], px[2]];
+        let i = *index.entry(c).or_insert_with(|| {
+            palette.push(c);
+            palette.len() - 1
+        });
+        if palette.len() > 256 {
+            break;
+        }
+        indexed.push(i as u8);
+    }
+    let mut out = Vec::new();
+    {
+        let mut encoder = png::Encoder::new(&mut out, w, h);
+        encoder.set_depth(png::BitDepth::Eight);
+        encoder.set_compression(png::Compression::Best);
+        let data = if palette.len() <= 256 {
+            encoder.set_color(png::ColorType::Indexed);
+            encoder.set_palette(palette.concat());
+            encoder.set_filter(png::FilterType::NoFilter);
+            encoder.set_adaptive_filter(png::AdaptiveFilterType::NonAdaptive);
+            &indexed
+        } else {
+            encoder.set_color(png::ColorType::Rgb);
+            encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+            rgb
+        };
+        let mut writer = encoder.write_header()?;
+        writer.write_image_data(data)?;
+        writer.finish()?;
+    }
+    Ok(out)
 }
 
 /// Draws `chart`'s series labels at `position` in a white box with a black border, in a
@@ -134,4 +192,39 @@ pub fn viridis(u: f64) -> RGBColor {
         lerp(C[i].1, C[i + 1].1),
         lerp(C[i].2, C[i + 1].2),
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::encode_png;
+
+    /// Decodes a PNG to 8-bit RGB.
+    fn decode(bytes: &[u8]) -> (png::ColorType, Vec<u8>) {
+        let mut decoder = png::Decoder::new(bytes);
+        decoder.set_transformations(png::Transformations::EXPAND);
+        let mut reader = decoder.read_info().unwrap();
+        let color = reader.info().color_type;
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        buf.truncate(info.buffer_size());
+        (color, buf)
+    }
+
+    /// Both encodings give back the pixels: a palette for few colours, RGB for many.
+    #[test]
+    fn encoded_pngs_decode_to_the_same_pixels() {
+        let (w, h) = (40u32, 30u32);
+        let few: Vec<u8> = (0..w * h)
+            .flat_map(|k| [(k % 7 * 30) as u8, (k / w % 5 * 50) as u8, 200])
+            .collect();
+        let many: Vec<u8> = (0..w * h)
+            .flat_map(|k| [(k % 251) as u8, (k / 3 % 256) as u8, (k * 7 % 253) as u8])
+            .collect();
+        for (rgb, color) in [(few, png::ColorType::Indexed), (many, png::ColorType::Rgb)] {
+            let (got_color, pixels) = decode(&encode_png(&rgb, (w, h)).unwrap());
+            assert_eq!(got_color, color);
+            assert_eq!(pixels, rgb);
+        }
+        assert!(encode_png(&[0; 5], (2, 1)).is_err());
+    }
 }

@@ -81,6 +81,14 @@ pub struct SweepArgs {
     /// baseline run in another (`--reuse-from results/compare3`, no unpacking needed).
     #[arg(long, value_delimiter = ',')]
     pub reuse_from: Vec<PathBuf>,
+    /// Write each ODE job's trained model to `OUT/models/<job>.json` (the model file of
+    /// `odemorph train`, with its data record and normalisation), atomically, before its
+    /// trial. Not part of the trial key: with `--resume`, a saved trial whose model file is
+    /// missing from `OUT/models/` is trained again (bit for bit the same trial) to get its
+    /// model; without this flag the model files are neither needed nor read, and a job
+    /// trained again removes its old model file.
+    #[arg(long, conflicts_with = "report_only")]
+    pub save_models: bool,
     /// The ODE method's training settings (`odemorph train`'s flags).
     #[command(flatten)]
     pub flags: TrainFlags,
@@ -110,6 +118,7 @@ impl SweepArgs {
         };
         Ok(Sweep {
             reuse_from: self.reuse_from.clone(),
+            save_models: self.save_models,
             ..Sweep::new(
                 self.out.clone(),
                 &self.methods,

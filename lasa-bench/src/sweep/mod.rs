@@ -6,7 +6,16 @@
 //! Layout of the output directory: `config.toml` (every setting), `trials/<job>.json` (one per
 //! job, written atomically, keyed by the settings that change its bits), `rollouts/<protocol>/
 //! <shape>-<method>-seed<s>.csv`, and the report: `table.md`, `per_demo.csv`, `trials.json` and
-//! one box plot per protocol.
+//! one box plot per protocol. With [`save_models`](Sweep::save_models), `models/<job>.json`
+//! beside each ODE trial: the trained model as `odemorph train` saves it.
+//!
+//! **Models and `--resume`.** A model file belongs to the trial file of the same name: a job
+//! writes its model (when asked) before its trial, and a job trained without `save_models`
+//! removes the model file of an earlier run of that job, so a model in `models/` is always
+//! the one its trial in `trials/` scores. A saved trial is reused by a sweep that asks for
+//! models only if its model is there too ([`Sweep::reusable`]): the bits of a model are not
+//! in its trial, so training the job again (bit for bit the same trial) is the only way to
+//! get it. A sweep that does not ask for models neither needs nor reads them.
 //!
 //! A directory whose trials are kept as one archive, `trials.tar.xz` with members
 //! `trials/<job>.json` (as `results/` keeps them), is read in place: see [`Sweep::saved`].
@@ -49,6 +58,9 @@ pub struct Sweep {
     pub settings: CompareSettings,
     /// Other output directories whose trials with the same key are reused, read-only.
     pub reuse_from: Vec<PathBuf>,
+    /// Write each ODE job's trained model to [`model_path`](Self::model_path) (not part of
+    /// the trial key; see the module's notes on `--resume`).
+    pub save_models: bool,
     /// The `trials.tar.xz` of the output and reuse directories, each read once.
     archives: Archives,
 }
@@ -86,6 +98,7 @@ impl Sweep {
             preprocessing,
             settings,
             reuse_from: Vec::new(),
+            save_models: false,
             archives: Archives::default(),
         })
     }
@@ -168,6 +181,30 @@ impl Sweep {
         self.trial_dir().join(format!("{}.json", job.name()))
     }
 
+    /// The job's model file in this sweep's output directory: `models/<job>.json`.
+    pub fn model_path(&self, job: &Job) -> PathBuf {
+        self.out.join("models").join(format!("{}.json", job.name()))
+    }
+
+    /// Whether this sweep writes a model file for `job`: an ODE job of a sweep with
+    /// [`save_models`](Self::save_models).
+    pub fn saves_model(&self, job: &Job) -> bool {
+        self.save_models && job.method == MethodKind::Ode
+    }
+
+    /// The saved trial that spares `job` its training: [`saved`](Self::saved)'s, unless this
+    /// sweep [saves the job's model](Self::saves_model) and the output directory has no model
+    /// file for it (then the job must be trained again to get one).
+    ///
+    /// # Errors
+    /// As [`saved`](Self::saved).
+    pub fn reusable(&self, job: &Job) -> Result<Option<Trial>> {
+        if self.saves_model(job) && !self.model_path(job).is_file() {
+            return Ok(None);
+        }
+        self.saved(job)
+    }
+
     /// The key a trial of `job` must carry to be reused: every setting of its method that
     /// changes its bits.
     pub fn trial_key(&self, job: &Job) -> String {
@@ -213,9 +250,11 @@ impl Sweep {
     }
 
     /// Trains and scores `job` on `bench` (its shape, loaded with this sweep's
-    /// [`preprocessing`](Self::preprocessing)), then writes its rollouts and its trial file, the trial last and
-    /// atomically: a job stopped before the end leaves no trial. `stop` is polled between
-    /// training steps; true stops the job with an error.
+    /// [`preprocessing`](Self::preprocessing)), then writes its rollouts, its model file (if
+    /// [asked for](Self::saves_model); else an earlier run's model file of the job is
+    /// removed) and its trial file, the trial last and atomically: a job stopped before the
+    /// end leaves no trial. `stop` is polled between training steps; true stops the job with
+    /// an error.
     ///
     /// # Errors
     /// The job's own failure (invalid data, divergent training, a stop), named by the job; a
@@ -269,6 +308,27 @@ impl Sweep {
                 job.seed
             )),
         )?;
+        let model_path = self.model_path(job);
+        if self.saves_model(job) {
+            let ds = trial
+                .run
+                .model
+                .clone()
+                .context("the ODE method returned no model")?;
+            std::fs::create_dir_all(self.out.join("models"))
+                .with_context(|| format!("cannot create {}", self.out.join("models").display()))?;
+            bench.saved_model(ds).save(&model_path)?;
+        } else {
+            match std::fs::remove_file(&model_path) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => {
+                    return Err(e).with_context(|| {
+                        format!("cannot remove the stale model {}", model_path.display())
+                    });
+                }
+            }
+        }
         write_atomically(
             &self.trial_path(job),
             serde_json::to_string_pretty(&trial)?.as_bytes(),
