@@ -46,13 +46,20 @@ pub fn run(args: &FieldsGridArgs) -> Result<()> {
         .map(u64::to_string)
         .collect::<Vec<_>>()
         .join(", ");
-    let title = args.title.clone().unwrap_or_else(|| {
-        format!(
-            "Learned fields, {} protocol (seed{} {seeds})",
-            args.protocol.name(),
-            if args.seed.len() > 1 { "s" } else { "" }
-        )
-    });
+    let title = args
+        .title
+        .clone()
+        .unwrap_or_else(|| match args.seed.as_slice() {
+            [seed] => format!(
+                "Learned fields, {} protocol, seed {seed}",
+                args.protocol.name()
+            ),
+            _ => format!(
+                "Learned fields, {} protocol: per shape, of the runs from seeds {seeds}, the one \
+             of the smallest swept error area",
+                args.protocol.name()
+            ),
+        });
     let grid = fields::grid(
         &args.models,
         args.protocol,

@@ -439,6 +439,12 @@ impl Figure for FieldGrid {
         }
         Ok(())
     }
+
+    /// Yes: on white, the grid's colours are the paths', the streamlines' grey and the text's
+    /// greys, so in 64 greys it fits a palette (30 panels: ≈ 0.3 MB instead of ≈ 0.45 MB).
+    fn coarse_greys(&self) -> bool {
+        true
+    }
 }
 
 /// A vertical viridis colour bar from `lo` to `hi` with an axis and a label.

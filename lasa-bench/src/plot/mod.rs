@@ -42,6 +42,24 @@ pub trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Result<()>
     where
         DB::ErrorType: 'static;
+
+    /// Whether the PNG keeps its greys in 64 levels (each grey rounded to a multiple of 4,
+    /// white kept): the text's anti-aliasing alone has some 250 greys, and a figure of few
+    /// other colours then fits a palette, a third of the bytes of RGB. No by default.
+    fn coarse_greys(&self) -> bool {
+        false
+    }
+}
+
+/// Rounds every grey pixel of `rgb` (r = g = b) to a multiple of 4, white kept
+/// ([`Figure::coarse_greys`]).
+fn coarsen_greys(rgb: &mut [u8]) {
+    for px in rgb.chunks_exact_mut(3) {
+        if px[0] == px[1] && px[1] == px[2] {
+            let v = (u16::from(px[0]) + 2) / 4 * 4;
+            px.fill(v.min(255) as u8);
+        }
+    }
 }
 
 /// Writes `figure` to `stem.png` ([`write_png`]) and `stem.svg`, each atomically (a
@@ -65,7 +83,8 @@ pub fn write_figure(stem: &Path, size: (u32, u32), figure: &impl Figure) -> Resu
 }
 
 /// Writes `figure` as a PNG of `size` pixels to `path`, atomically ([`encode_png`]: lossless,
-/// as small as the encoder makes it). A figure too large for SVG (a grid of fields has
+/// as small as the encoder makes it; greys in 64 levels if the figure asks,
+/// [`Figure::coarse_greys`]). A figure too large for SVG (a grid of fields has
 /// 190 000 background cells) is written with this alone.
 ///
 /// # Errors
@@ -79,6 +98,9 @@ pub fn write_png(path: &Path, size: (u32, u32), figure: &impl Figure) -> Result<
         figure.draw(&root)?;
         root.present()
             .map_err(|e| anyhow!("cannot draw {}: {e}", path.display()))?;
+    }
+    if figure.coarse_greys() {
+        coarsen_greys(&mut rgb);
     }
     let bytes = encode_png(&rgb, size).with_context(|| format!("encoding {}", path.display()))?;
     diffeo_ds::write_atomically(path, &bytes)?;
@@ -196,7 +218,22 @@ pub fn viridis(u: f64) -> RGBColor {
 
 #[cfg(test)]
 mod tests {
-    use super::encode_png;
+    use super::{coarsen_greys, encode_png};
+
+    /// Greys go to multiples of 4 (white stays white); colours are left alone.
+    #[test]
+    fn coarse_greys_round_greys_only() {
+        let mut rgb = vec![
+            255, 255, 255, 254, 254, 254, 129, 129, 129, 1, 1, 1, 40, 90, 255,
+        ];
+        coarsen_greys(&mut rgb);
+        assert_eq!(
+            rgb,
+            [
+                255, 255, 255, 255, 255, 255, 128, 128, 128, 0, 0, 0, 40, 90, 255
+            ]
+        );
+    }
 
     /// Decodes a PNG to 8-bit RGB.
     fn decode(bytes: &[u8]) -> (png::ColorType, Vec<u8>) {
