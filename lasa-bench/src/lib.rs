@@ -8,3 +8,4 @@ pub mod report;
 pub mod stats;
 pub mod streamlines;
 pub mod sweep;
+pub mod trial;
