@@ -139,8 +139,9 @@ pub struct MethodRun {
     /// The rollouts, one per scored demonstration (not serialised: see the rollout CSVs).
     #[serde(skip)]
     pub repros: Vec<Vec<[f64; 2]>>,
-    /// ODE method only: the trained system the rollouts came from (not serialised: a sweep
-    /// with `--save-models` writes it as a model file, [`BenchShape::saved_model`]).
+    /// ODE method only: the trained system the rollouts came from (not serialised;
+    /// `Sweep::run_job` takes it out, and with `--save-models` writes it as a model file,
+    /// [`BenchShape::saved_model`]).
     ///
     /// [`BenchShape::saved_model`]: crate::compare::BenchShape::saved_model
     #[serde(skip)]

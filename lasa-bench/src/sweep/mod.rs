@@ -289,7 +289,7 @@ impl Sweep {
             &self.settings,
             stop,
         )?;
-        let trial = Trial {
+        let mut trial = Trial {
             protocol: job.protocol,
             method: job.method,
             shape: job.shape.name().into(),
@@ -311,12 +311,10 @@ impl Sweep {
             )),
         )?;
         let model_path = self.model_path(job);
+        // The model leaves the trial either way: the report over a sweep's trials needs none.
+        let model = trial.run.model.take();
         if self.saves_model(job) {
-            let ds = trial
-                .run
-                .model
-                .clone()
-                .context("the ODE method returned no model")?;
+            let ds = model.context("the ODE method returned no model")?;
             std::fs::create_dir_all(self.out.join("models"))
                 .with_context(|| format!("cannot create {}", self.out.join("models").display()))?;
             bench.saved_model(ds).save(&model_path)?;
