@@ -170,6 +170,13 @@ struct Entry {
     origin: Origin,
 }
 
+impl Entry {
+    /// Whether a sectioned setting was given by its flat name.
+    fn by_flat_name(&self) -> bool {
+        self.key.contains('.') && !self.given.contains('.')
+    }
+}
+
 impl Overrides {
     /// Sets the setting of `given` (a key or a flat name) to `value`.
     ///
@@ -221,9 +228,7 @@ impl Overrides {
     /// Whether some setting was given by a flat name (other than `seed` and `threads`, which
     /// have no section).
     pub fn has_flat_names(&self) -> bool {
-        self.entries
-            .iter()
-            .any(|e| e.key.contains('.') && !e.given.contains('.'))
+        self.entries.iter().any(Entry::by_flat_name)
     }
 
     /// The settings of a TOML text, sectioned (`[network]` …) or flat (saved before sections),
@@ -257,10 +262,7 @@ impl Overrides {
                 value => out.set(&name, json(value)?, origin(&name))?,
             }
         }
-        let first_flat = out
-            .entries
-            .iter()
-            .find(|e| e.key.contains('.') && !e.given.contains('.'));
+        let first_flat = out.entries.iter().find(|e| e.by_flat_name());
         let first_dotted = out.entries.iter().find(|e| e.given.contains('.'));
         if let (Some(flat), Some(dotted)) = (first_flat, first_dotted) {
             bail!(
