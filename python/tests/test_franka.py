@@ -24,6 +24,13 @@ needs_sim = pytest.mark.skipif(
     bool(SIM_MISSING),
     reason="the simulator stack (pip install ./python[sim]) is not installed: %s" % SIM_MISSING,
 )
+# The tests' motions run the simulator at 2 wall-clock ms per simulated ms. The simulated arm is
+# the same (1 ms per step); a late client only looks half as late. At pace 1 one simulator step
+# takes about 0.85 ms of a core here; on a loaded CI machine a stall of the test process of more
+# than 5 ms ended a push trial with a missed deadline (the loop's designed stop) before it
+# converged.
+# The missed-deadline stop itself is tested below with a 30 ms stall.
+MOTION_PACE = 2.0
 
 
 def rotation_angle(a, b):
@@ -170,6 +177,7 @@ def test_fig7_trial_reaches_the_target_within_the_limits(learned, scenario):
         trial,
         lambda: Controller(str(model), acceleration_fraction=0.5, jerk_fraction=0.5, max_linear_speed=0.25),
         LoopSettings(max_seconds=25.0),
+        pace=MOTION_PACE,
     )
     assert entry["control_errors"] == 0, entry["control_error_messages"]
     assert entry["controller_errors"] == []
@@ -220,7 +228,7 @@ def test_a_fault_ends_in_a_stop_ramp_and_no_non_finite_command(learned, fault):
     model, _ = learned
     inner = Controller(str(model), acceleration_fraction=0.5, jerk_fraction=0.5, max_linear_speed=0.25)
     faulty = _Faulty(inner, at=1500, stall_s=0.03 if fault == "missed-deadline" else 0.0, nan=fault == "nan-command")
-    with SimProcess(SimSettings(initial_q=DEMO_START_Q)) as sim:
+    with SimProcess(SimSettings(initial_q=DEMO_START_Q, pace=MOTION_PACE)) as sim:
         result = run_motion(sim.hostname, faulty, LoopSettings(max_seconds=10.0))
         sim.stop()
     log = result.log
