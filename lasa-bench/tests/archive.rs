@@ -1,11 +1,14 @@
 //! `Sweep::saved` reads the trials of a directory's `trials.tar.xz` in place.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use clap::Parser;
 use lasa_bench::compare::{Job, MethodRun, Trial};
 use lasa_bench::sweep::{Sweep, SweepArgs};
 use learn::pipeline::DemoMetrics;
+use scratch::Scratch;
+
+mod scratch;
 
 #[derive(Parser)]
 struct Cli {
@@ -13,13 +16,9 @@ struct Cli {
     sweep: SweepArgs,
 }
 
-/// A fresh, empty directory for one test.
-fn temp_dir(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("lasa-bench-archive-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty directory for one test, removed when it passes.
+fn temp_dir(name: &str) -> Scratch {
+    Scratch::new("archive", name)
 }
 
 /// The DMP sweep of two shapes × two seeds writing to `out`, reusing `reuse`.

@@ -1,7 +1,7 @@
 //! `--save-models` and the grid of fields drawn from the saved models (`lasa_bench::fields`),
 //! on models trained for a few Adam steps.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::OnceLock;
 
 use clap::Parser;
@@ -14,6 +14,9 @@ use lasa_bench::plot::{self, FieldGrid};
 use lasa_bench::sweep::{Sweep, SweepArgs};
 use lasa_data::Shape;
 use learn::pipeline;
+use scratch::Scratch;
+
+mod scratch;
 
 #[derive(Parser)]
 struct Cli {
@@ -21,12 +24,9 @@ struct Cli {
     sweep: SweepArgs,
 }
 
-/// A fresh, empty directory for one test.
-fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("lasa-bench-fields-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+/// A fresh, empty directory for one test, removed when it passes.
+fn temp_dir(name: &str) -> Scratch {
+    Scratch::new("fields", name)
 }
 
 /// The ODE sweep of `shapes` (reproduction, `trials` seeds from 0, 4 Adam steps of a small
@@ -64,9 +64,10 @@ fn run_all(sweep: &Sweep) -> Vec<(Job, Trial)> {
         .collect()
 }
 
-/// One sweep with `--save-models`, run once for the tests that only read it.
-fn trained() -> &'static (PathBuf, Vec<(Job, Trial)>) {
-    static RUN: OnceLock<(PathBuf, Vec<(Job, Trial)>)> = OnceLock::new();
+/// One sweep with `--save-models`, run once for the tests that only read it (its directory,
+/// held by a static, stays).
+fn trained() -> &'static (Scratch, Vec<(Job, Trial)>) {
+    static RUN: OnceLock<(Scratch, Vec<(Job, Trial)>)> = OnceLock::new();
     RUN.get_or_init(|| {
         let out = temp_dir("trained");
         let trials = run_all(&sweep(&out, "Line,Angle", 2, &["--save-models"]));
@@ -165,7 +166,7 @@ fn the_grid_of_two_shapes_is_one_row_of_two_panels() {
     let (out, _) = trained();
     let shapes = [Shape::Line, Shape::Angle];
     let grid = fields::grid(
-        std::slice::from_ref(out),
+        &[out.to_path_buf()],
         Protocol::Reproduction,
         &[0],
         &shapes,
@@ -210,7 +211,7 @@ fn of_several_models_the_grid_draws_the_one_of_the_smallest_area() {
         .min_by(|a, b| a.1.run.mean.sea.total_cmp(&b.1.run.mean.sea))
         .unwrap();
     let path = fields::find_model(
-        std::slice::from_ref(out),
+        &[out.to_path_buf()],
         Protocol::Reproduction,
         &[0, 1],
         Shape::Line,
@@ -231,8 +232,13 @@ fn of_several_models_the_grid_draws_the_one_of_the_smallest_area() {
         )
         .unwrap();
     }
-    let err =
-        fields::find_model(&[bare], Protocol::Reproduction, &[0, 1], Shape::Line).unwrap_err();
+    let err = fields::find_model(
+        &[bare.to_path_buf()],
+        Protocol::Reproduction,
+        &[0, 1],
+        Shape::Line,
+    )
+    .unwrap_err();
     assert!(matches!(err, FieldsError::Ambiguous { .. }), "{err}");
 }
 
@@ -261,7 +267,7 @@ fn the_grid_names_a_missing_unreadable_foreign_or_non_planar_model() {
     let dir = temp_dir("errors");
 
     let err = fields::grid(
-        std::slice::from_ref(&dir),
+        &[dir.to_path_buf()],
         Protocol::Reproduction,
         &[0, 1],
         &[Shape::Sine],

@@ -99,6 +99,7 @@ fn lasa_bench_tables_parse() {
     for f in &files {
         parse(f);
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// `ablate arch --model A --model B`: one row per trained field, named by its own
