@@ -1,10 +1,11 @@
 //! Benchmarks: (a) tape-free single point, (b) forward + backward with tangents on a batch vs a
 //! plain faer GEMM of the same shapes, (c) peak tape memory of (b) (printed), (d) tanh and its
-//! derivatives over one layer's pre-activations (256 rows of 64).
+//! derivatives over one layer's pre-activations (256 rows of 64); (b) and (d) also in f32
+//! (ids ending `_f32`).
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use faer::{Accum, Mat, Par};
-use neural_field::{Activation, Matrix, Network, NetworkSpec, Tape, Workspace};
+use neural_field::{Activation, Matrix, Network, NetworkSpec, Real, Tape, Workspace};
 use std::hint::black_box;
 
 const BATCH: usize = 1000;
@@ -36,9 +37,14 @@ fn inputs() -> (Matrix, Vec<Matrix>) {
     (x, tans)
 }
 
-/// One training-style pass: v and Dv·Tᵢ on the tape, L = Σ v² + Σ (Dv·Tᵢ)², backward.
-fn forward_backward(net: &Network, x: &Matrix, tans: &[Matrix]) -> (Vec<f64>, usize) {
-    let mut tape = Tape::new();
+/// One training-style pass: v and Dv·Tᵢ on the tape, L = Σ v² + Σ (Dv·Tᵢ)², backward (on a
+/// tape of `T`, the inputs already in `T`).
+fn forward_backward<T: Real>(
+    net: &Network,
+    x: &Matrix<T>,
+    tans: &[Matrix<T>],
+) -> (Vec<f64>, usize) {
+    let mut tape = Tape::<T>::default();
     let p = net.params_on_tape(&mut tape);
     let xv = tape.constant(x.clone());
     let tv: Vec<_> = tans.iter().map(|m| tape.constant(m.clone())).collect();
@@ -46,7 +52,7 @@ fn forward_backward(net: &Network, x: &Matrix, tans: &[Matrix]) -> (Vec<f64>, us
     let mut terms = Vec::new();
     for y in std::iter::once(v).chain(dv) {
         let s = tape.square(y);
-        terms.push((1.0, tape.sum(s)));
+        terms.push((T::ONE, tape.sum(s)));
     }
     let loss = tape.lincomb(None, &terms);
     let grads = tape.backward(loss);
@@ -56,14 +62,16 @@ fn forward_backward(net: &Network, x: &Matrix, tans: &[Matrix]) -> (Vec<f64>, us
 
 /// The GEMM shapes of `forward_backward` for an MLP [3 → w → w → w → 2] on m stacked rows:
 /// forward Z = H W per layer; backward dW = Hᵀ G per layer and dH = G Wᵀ except for the input.
-struct Gemms {
-    fwd: Vec<(Mat<f64>, Mat<f64>, Mat<f64>)>,
-    dw: Vec<(Mat<f64>, Mat<f64>, Mat<f64>)>,
-    dh: Vec<(Mat<f64>, Mat<f64>, Mat<f64>)>,
+struct Gemms<T: Real> {
+    fwd: Vec<(Mat<T>, Mat<T>, Mat<T>)>,
+    dw: Vec<(Mat<T>, Mat<T>, Mat<T>)>,
+    dh: Vec<(Mat<T>, Mat<T>, Mat<T>)>,
     flops: f64,
 }
 
-fn gemms(width: usize) -> Gemms {
+fn gemms<T: Real>(width: usize) -> Gemms<T> {
+    let fill =
+        |scale: fn(usize, usize) -> usize| move |a, b| T::from_f64(scale(a, b) as f64 * 1e-3);
     let m = BATCH * (1 + TANGENTS);
     let dims = [3, width, width, width, 2];
     let (mut fwd, mut dw, mut dh, mut flops) = (Vec::new(), Vec::new(), Vec::new(), 0.0);
@@ -72,20 +80,20 @@ fn gemms(width: usize) -> Gemms {
         let f = 2.0 * (m * i * o) as f64;
         fwd.push((
             Mat::zeros(m, o),
-            Mat::from_fn(m, i, |a, b| (a + b) as f64 * 1e-3),
-            Mat::from_fn(i, o, |a, b| (a * b) as f64 * 1e-3),
+            Mat::from_fn(m, i, fill(|a, b| a + b)),
+            Mat::from_fn(i, o, fill(|a, b| a * b)),
         ));
         dw.push((
             Mat::zeros(i, o),
-            Mat::from_fn(i, m, |a, b| (a + b) as f64 * 1e-3),
-            Mat::from_fn(m, o, |a, b| (a * b) as f64 * 1e-3),
+            Mat::from_fn(i, m, fill(|a, b| a + b)),
+            Mat::from_fn(m, o, fill(|a, b| a * b)),
         ));
         flops += 2.0 * f;
         if l > 0 {
             dh.push((
                 Mat::zeros(m, i),
-                Mat::from_fn(m, o, |a, b| (a + b) as f64 * 1e-3),
-                Mat::from_fn(o, i, |a, b| (a * b) as f64 * 1e-3),
+                Mat::from_fn(m, o, fill(|a, b| a + b)),
+                Mat::from_fn(o, i, fill(|a, b| a * b)),
             ));
             flops += f;
         }
@@ -93,7 +101,7 @@ fn gemms(width: usize) -> Gemms {
     Gemms { fwd, dw, dh, flops }
 }
 
-fn run_gemms(g: &mut Gemms) {
+fn run_gemms<T: Real>(g: &mut Gemms<T>) {
     for (dst, a, b) in g
         .fwd
         .iter_mut()
@@ -105,7 +113,7 @@ fn run_gemms(g: &mut Gemms) {
             Accum::Replace,
             a.as_ref(),
             b.as_ref(),
-            1.0,
+            T::ONE,
             Par::Seq,
         );
     }
@@ -130,10 +138,13 @@ fn bench_single_point(c: &mut Criterion) {
 
 fn bench_batch(c: &mut Criterion) {
     let (x, tans) = inputs();
+    let (x32, tans32): (Matrix<f32>, Vec<Matrix<f32>>) =
+        (x.cast(), tans.iter().map(Matrix::cast).collect());
     for width in [64, 128, 256] {
         let net = net(width);
         let (_, mem) = forward_backward(&net, &x, &tans);
-        let mut g = gemms(width);
+        let mut g = gemms::<f64>(width);
+        let mut g32 = gemms::<f32>(width);
         println!(
             "width {width}: GEMM work {:.1} MFLOP per forward+backward; peak tape memory (values + gradients) {:.1} MiB",
             g.flops * 1e-6,
@@ -144,6 +155,12 @@ fn bench_batch(c: &mut Criterion) {
             b.iter(|| forward_backward(&net, black_box(&x), &tans))
         });
         group.bench_function("faer_gemm_same_shapes", |b| b.iter(|| run_gemms(&mut g)));
+        group.bench_function("tape_forward_backward_f32", |b| {
+            b.iter(|| forward_backward(&net, black_box(&x32), &tans32))
+        });
+        group.bench_function("faer_gemm_same_shapes_f32", |b| {
+            b.iter(|| run_gemms(&mut g32))
+        });
         group.finish();
     }
 }
@@ -171,6 +188,15 @@ fn bench_activation(c: &mut Criterion) {
     group.bench_function("apply_d1_d2", |b| {
         b.iter_batched_ref(
             || (z.clone(), zeros.clone(), zeros.clone()),
+            |(v, d1, d2)| Activation::Tanh.apply_d1_d2(v, d1, d2),
+            BatchSize::SmallInput,
+        )
+    });
+    let (z32, zeros32): (Vec<f32>, Vec<f32>) =
+        (z.iter().map(|v| *v as f32).collect(), vec![0.0; z.len()]);
+    group.bench_function("apply_d1_d2_f32", |b| {
+        b.iter_batched_ref(
+            || (z32.clone(), zeros32.clone(), zeros32.clone()),
             |(v, d1, d2)| Activation::Tanh.apply_d1_d2(v, d1, d2),
             BatchSize::SmallInput,
         )

@@ -3,6 +3,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::fma::mul_add;
+use crate::real::Real;
 
 /// A scalar activation function σ applied elementwise.
 ///
@@ -24,45 +25,39 @@ pub enum Activation {
     Swish,
 }
 
-// Range reduction of [`exp_poly`]: x = k ln 2 + r with ln 2 split in a high
-// and a low part, and k rounded by adding 1.5 · 2⁵².
-const LOG2_E: f64 = std::f64::consts::LOG2_E;
-const LN2_HI: f64 = 0.693_147_180_369_123_8;
-const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-const ROUND: f64 = 6_755_399_441_055_744.0;
-
-/// eˣ by range reduction x = k ln 2 + r, |r| ≤ ln 2 / 2, and a degree-13 Taylor polynomial
-/// (truncation < 2e-16 relative) in Horner form (fused multiply-adds where the CPU has them), scaled by 2ᵏ through
-/// the exponent bits. Branch-free and inlined, unlike a libm call; arguments are clamped to
-/// [−708, 709] (no overflow to ∞).
+/// eˣ by range reduction x = k ln 2 + r, |r| ≤ ln 2 / 2, and a Taylor polynomial in Horner
+/// form (fused multiply-adds where the CPU has them), scaled by 2ᵏ through the exponent bits.
+/// Branch-free and inlined, unlike a libm call; arguments are clamped to
+/// [`Real::EXP_CLAMP`] (no overflow to ∞).
+///
+/// The constants are `T`'s: in f64 degree 13 (truncation < 2e-16 relative; within 1e-15 of
+/// libm, tested), in f32 degree 7 (truncation < 6e-9, under a tenth of an f32 ulp; within 2
+/// f32 ulps of f64 libm over [−87, 88], tested). k rounds by adding [`Real::ROUND`].
 #[inline]
-pub(crate) fn exp_poly(x: f64) -> f64 {
-    let x = x.clamp(-708.0, 709.0);
-    let kr = mul_add(x, LOG2_E, ROUND);
-    let k = kr - ROUND;
-    let r = mul_add(-k, LN2_LO, mul_add(-k, LN2_HI, x));
-    let mut p: f64 = 1.0 / 6_227_020_800.0; // 1/13!
-    for c in EXP_TAYLOR {
-        p = mul_add(p, r, c);
+pub(crate) fn exp_poly<T: Real>(x: T) -> T {
+    let (lo, hi) = T::EXP_CLAMP;
+    let (ln2_hi, ln2_lo) = T::LN2_HI_LO;
+    let x = x.clamp(lo, hi);
+    let kr = mul_add(x, T::LOG2_E, T::ROUND);
+    let k = kr - T::ROUND;
+    let r = mul_add(-k, ln2_lo, mul_add(-k, ln2_hi, x));
+    let c = T::EXP_TAYLOR;
+    let mut p = c[0];
+    for &ci in &c[1..] {
+        p = mul_add(p, r, ci);
     }
-    p * pow2_rounded(kr)
+    p * T::pow2_rounded(kr)
 }
 
-/// 2ᵏ for k + 1.5 · 2⁵² given as `kr` (its low mantissa bits hold k): the exponent field is
-/// k + 1023. The same value as an f64 → i64 conversion of k, without one, so loops over
-/// slices vectorise.
+/// tanh z = sign(z) · (1 − 2 / (e^{2|z|} + 1)) with [`exp_poly`]: in f64 absolute error
+/// within a few 1e-16 of libm's tanh and several times faster here (the single-point path
+/// evaluates ~200 per call); in f32 within 2 · `f32::EPSILON` of f64 libm (tested). The
+/// error is absolute, not relative: near 0 the subtraction cancels (|z| ≪ 1e-4 gives ±0).
 #[inline]
-fn pow2_rounded(kr: f64) -> f64 {
-    f64::from_bits(kr.to_bits().wrapping_add(1023) << 52)
-}
-
-/// tanh z = sign(z) · (1 − 2 / (e^{2|z|} + 1)) with [`exp_poly`]: absolute error within a few
-/// 1e-16 of libm's tanh and several times faster here (the single-point path evaluates ~200 per
-/// call).
-#[inline]
-pub(crate) fn tanh_fast(z: f64) -> f64 {
-    let e = exp_poly(2.0 * z.abs());
-    (1.0 - 2.0 / (e + 1.0)).copysign(z)
+pub(crate) fn tanh_fast<T: Real>(z: T) -> T {
+    let two = T::from_f64(2.0);
+    let e = exp_poly(two * z.abs());
+    (T::ONE - two / (e + T::ONE)).copysign(z)
 }
 
 /// π/2 in three parts of 33, 33 and 53 significant bits: n · P1 and n · P2 are exact for
@@ -91,8 +86,8 @@ pub(crate) fn sin_cos_fast(z: f64) -> (f64, f64) {
 /// slice loops call it on every entry (so they vectorise) and redo the rare larger ones.
 #[inline(always)]
 fn sin_cos_reduced(z: f64) -> (f64, f64) {
-    let kr = mul_add(z, std::f64::consts::FRAC_2_PI, ROUND);
-    let n = kr - ROUND;
+    let kr = mul_add(z, std::f64::consts::FRAC_2_PI, f64::ROUND);
+    let n = kr - f64::ROUND;
     let r = mul_add(-n, PIO2_3, mul_add(-n, PIO2_2, mul_add(-n, PIO2_1, z)));
     let r2 = r * r;
     let mut ps = SIN_TAYLOR[0];
@@ -162,23 +157,6 @@ const COS_TAYLOR: [f64; 9] = [
     -1.0 / 720.0,
     1.0 / 24.0,
     -0.5,
-];
-
-/// Taylor coefficients 1/12!, …, 1/0! of eʳ after the leading 1/13!.
-const EXP_TAYLOR: [f64; 13] = [
-    1.0 / 479_001_600.0,
-    1.0 / 39_916_800.0,
-    1.0 / 3_628_800.0,
-    1.0 / 362_880.0,
-    1.0 / 40_320.0,
-    1.0 / 5_040.0,
-    1.0 / 720.0,
-    1.0 / 120.0,
-    1.0 / 24.0,
-    1.0 / 6.0,
-    0.5,
-    1.0,
-    1.0,
 ];
 
 #[inline]
@@ -332,11 +310,59 @@ impl Activation {
         }
     }
 
-    /// σ over a slice, in place: `z[e] ← σ(z[e])` (vectorised for tanh, as
-    /// [`Activation::apply_d1`]).
-    pub fn apply(self, z: &mut [f64]) {
+    /// σ(z) in `T`: tanh by `T`'s own kernel, the others evaluated in f64 and rounded to `T`
+    /// (the same bits as [`Activation::value`] for f64).
+    #[inline]
+    pub fn value_in<T: Real>(self, z: T) -> T {
         match self {
-            Self::Tanh => z.iter_mut().for_each(|v| *v = tanh_fast(*v)),
+            Self::Tanh => tanh_fast(z),
+            _ => T::from_f64(self.value(z.to_f64())),
+        }
+    }
+
+    /// σ′(z) in `T` (see [`Activation::value_in`]).
+    #[inline]
+    pub fn d1_in<T: Real>(self, z: T) -> T {
+        match self {
+            Self::Tanh => {
+                let y = tanh_fast(z);
+                T::ONE - y * y
+            }
+            _ => T::from_f64(self.d1(z.to_f64())),
+        }
+    }
+
+    /// σ″(z) in `T` (see [`Activation::value_in`]).
+    #[inline]
+    pub fn d2_in<T: Real>(self, z: T) -> T {
+        match self {
+            Self::Tanh => {
+                let y = tanh_fast(z);
+                let d1 = T::ONE - y * y;
+                -T::from_f64(2.0) * y * d1
+            }
+            _ => T::from_f64(self.d1_d2(z.to_f64()).1),
+        }
+    }
+
+    /// σ over a slice, in place: `z[e] ← σ(z[e])`. Tanh runs `T`'s kernel in one loop that
+    /// the compiler vectorises (its exp is branch-free and inlined; f32 fills twice the lanes);
+    /// the other activations run their f64 kernels (for f32 entry by entry through f64,
+    /// rounded back).
+    pub fn apply<T: Real>(self, z: &mut [T]) {
+        if self == Self::Tanh {
+            z.iter_mut().for_each(|v| *v = tanh_fast(*v));
+            return;
+        }
+        if let Some(z) = T::as_f64_slice_mut(z) {
+            self.apply_f64(z);
+            return;
+        }
+        z.iter_mut().for_each(|v| *v = self.value_in(*v));
+    }
+
+    fn apply_f64(self, z: &mut [f64]) {
+        match self {
             Self::Sin => {
                 let big = any_large(z);
                 z.iter_mut().for_each(|v| *v = sin_cos_reduced(*v).0);
@@ -348,20 +374,32 @@ impl Activation {
         }
     }
 
-    /// σ and σ′ over a slice, in place: `zy[e] ← σ(zy[e])`, `d1[e] ← σ′(zy[e])`. One loop per
-    /// activation, so the compiler vectorises tanh's (its exp is branch-free and inlined).
+    /// σ and σ′ over a slice, in place: `zy[e] ← σ(zy[e])`, `d1[e] ← σ′(zy[e])` (kernels as
+    /// in [`Activation::apply`]).
     ///
     /// # Panics
     /// If the lengths differ.
-    pub fn apply_d1(self, zy: &mut [f64], d1: &mut [f64]) {
+    pub fn apply_d1<T: Real>(self, zy: &mut [T], d1: &mut [T]) {
         assert_eq!(zy.len(), d1.len(), "apply_d1: lengths differ");
-        match self {
-            Self::Tanh => {
-                for (v, di) in zy.iter_mut().zip(d1.iter_mut()) {
-                    let t = tanh_fast(*v);
-                    (*v, *di) = (t, 1.0 - t * t);
-                }
+        if self == Self::Tanh {
+            for (v, di) in zy.iter_mut().zip(d1.iter_mut()) {
+                let t = tanh_fast(*v);
+                (*v, *di) = (t, T::ONE - t * t);
             }
+            return;
+        }
+        if let (Some(zy), Some(d1)) = (T::as_f64_slice_mut(zy), T::as_f64_slice_mut(d1)) {
+            self.apply_d1_f64(zy, d1);
+            return;
+        }
+        for (v, di) in zy.iter_mut().zip(d1.iter_mut()) {
+            let (y, d) = self.value_d1(v.to_f64());
+            (*v, *di) = (T::from_f64(y), T::from_f64(d));
+        }
+    }
+
+    fn apply_d1_f64(self, zy: &mut [f64], d1: &mut [f64]) {
+        match self {
             Self::Sin => {
                 let big = any_large(zy);
                 for (v, di) in zy.iter_mut().zip(d1.iter_mut()) {
@@ -379,23 +417,40 @@ impl Activation {
         }
     }
 
-    /// σ, σ′ and σ″ over a slice, in place (see [`Activation::apply_d1`]).
+    /// σ, σ′ and σ″ over a slice, in place (kernels as in [`Activation::apply`]).
     ///
     /// # Panics
     /// If the lengths differ.
-    pub fn apply_d1_d2(self, zy: &mut [f64], d1: &mut [f64], d2: &mut [f64]) {
+    pub fn apply_d1_d2<T: Real>(self, zy: &mut [T], d1: &mut [T], d2: &mut [T]) {
         assert!(
             d1.len() == zy.len() && d2.len() == zy.len(),
             "apply_d1_d2: lengths differ"
         );
-        match self {
-            Self::Tanh => {
-                for ((v, d1i), d2i) in zy.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut()) {
-                    let t = tanh_fast(*v);
-                    let d = 1.0 - t * t;
-                    (*v, *d1i, *d2i) = (t, d, -2.0 * t * d);
-                }
+        if self == Self::Tanh {
+            let two = T::from_f64(2.0);
+            for ((v, d1i), d2i) in zy.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut()) {
+                let t = tanh_fast(*v);
+                let d = T::ONE - t * t;
+                (*v, *d1i, *d2i) = (t, d, -two * t * d);
             }
+            return;
+        }
+        if let (Some(zy), Some(d1), Some(d2)) = (
+            T::as_f64_slice_mut(zy),
+            T::as_f64_slice_mut(d1),
+            T::as_f64_slice_mut(d2),
+        ) {
+            self.apply_d1_d2_f64(zy, d1, d2);
+            return;
+        }
+        for ((v, d1i), d2i) in zy.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut()) {
+            let (y, a, b) = self.value_d1_d2(v.to_f64());
+            (*v, *d1i, *d2i) = (T::from_f64(y), T::from_f64(a), T::from_f64(b));
+        }
+    }
+
+    fn apply_d1_d2_f64(self, zy: &mut [f64], d1: &mut [f64], d2: &mut [f64]) {
+        match self {
             Self::Sin => {
                 let big = any_large(zy);
                 for ((v, d1i), d2i) in zy.iter_mut().zip(d1.iter_mut()).zip(d2.iter_mut()) {
@@ -474,10 +529,10 @@ mod tests {
         assert!(worst_exp < 1e-15, "exp relative error {worst_exp:e}");
         assert!(worst_tanh < 1e-15, "tanh absolute error {worst_tanh:e}");
         assert!(
-            tanh_fast(1e4).to_bits() == 1.0_f64.to_bits()
-                && tanh_fast(-1e4).to_bits() == (-1.0_f64).to_bits()
+            tanh_fast(1e4_f64).to_bits() == 1.0_f64.to_bits()
+                && tanh_fast(-1e4_f64).to_bits() == (-1.0_f64).to_bits()
         );
-        assert!(tanh_fast(0.0).abs() < 1e-300 && exp_poly(-1e4) < 1e-300);
+        assert!(tanh_fast(0.0_f64).abs() < 1e-300 && exp_poly(-1e4_f64) < 1e-300);
         let z: Vec<f64> = (-2000..2000).map(|i| f64::from(i) * 3.7e-3).collect();
         let (mut y, mut d1, mut d2) = (z.clone(), vec![0.0; z.len()], vec![0.0; z.len()]);
         Activation::Tanh.apply_d1_d2(&mut y, &mut d1, &mut d2);
@@ -487,6 +542,59 @@ mod tests {
                 [y[e], d1[e], d2[e]].map(f64::to_bits),
                 [ys, d1s, d2s].map(f64::to_bits)
             );
+        }
+    }
+
+    #[test]
+    fn f32_polynomial_exp_and_tanh_match_f64_libm() {
+        // exp over its whole unclamped range, in f32 ulps of the exact (f64) value.
+        let mut worst_exp_ulps = 0.0_f64;
+        for i in -870_000..=880_000 {
+            let x = i as f32 * 1e-4;
+            let exact = f64::from(x).exp();
+            let ulp = f64::from(f32::EPSILON) * exact; // an ulp is at most this
+            worst_exp_ulps = worst_exp_ulps.max((f64::from(exp_poly(x)) - exact).abs() / ulp);
+        }
+        assert!(worst_exp_ulps <= 2.0, "f32 exp error {worst_exp_ulps} ulps");
+        // tanh absolute error, in units of f32::EPSILON (an ulp of 1, tanh's largest values).
+        let mut worst_tanh = 0.0_f64;
+        for i in -200_000..=200_000 {
+            let x = i as f32 * 1e-4;
+            let err = (f64::from(tanh_fast(x)) - f64::from(x).tanh()).abs();
+            worst_tanh = worst_tanh.max(err / f64::from(f32::EPSILON));
+        }
+        assert!(
+            worst_tanh <= 2.0,
+            "f32 tanh error {worst_tanh} × f32::EPSILON"
+        );
+        assert_eq!(
+            [tanh_fast(1e4_f32), tanh_fast(-1e4_f32)].map(f32::to_bits),
+            [1.0_f32, -1.0].map(f32::to_bits)
+        );
+        assert!(tanh_fast(f32::NAN).is_nan() && exp_poly(-1e4_f32) < 1e-37);
+        // The error is absolute, not relative: 1 − 2/(e + 1) cancels near 0, so tiny
+        // arguments give (signed) zeros, within an ulp of 1 of the true value.
+        assert_eq!(tanh_fast(1e-9_f32).to_bits(), 0.0_f32.to_bits());
+        assert!((f64::from(tanh_fast(1e-3_f32)) - 1e-3_f64.tanh()).abs() < 2e-8);
+        // The slice kernels in f32 agree with the scalar ones bit for bit, and the other
+        // activations are their f64 values rounded to f32.
+        let z: Vec<f32> = (-2000..2000).map(|i| i as f32 * 3.7e-3).collect();
+        for act in Activation::ALL {
+            let (mut y, mut d1, mut d2) = (z.clone(), vec![0.0; z.len()], vec![0.0; z.len()]);
+            act.apply_d1_d2(&mut y, &mut d1, &mut d2);
+            for (e, &zi) in z.iter().enumerate() {
+                let want = [act.value_in(zi), act.d1_in(zi), act.d2_in(zi)];
+                assert_eq!(
+                    [y[e], d1[e], d2[e]].map(f32::to_bits),
+                    want.map(f32::to_bits)
+                );
+                if act != Activation::Tanh {
+                    assert_eq!(
+                        want[0].to_bits(),
+                        (act.value(f64::from(zi)) as f32).to_bits()
+                    );
+                }
+            }
         }
     }
 

@@ -16,21 +16,24 @@
 // Triangular solves read most clearly with explicit indices.
 #![allow(clippy::needless_range_loop)]
 
+use crate::real::Real;
+
 /// P A = L U with partial pivoting of a d × d matrix (L unit lower triangular, stored below
-/// the diagonal of U).
+/// the diagonal of U), in `f64` unless named.
 #[derive(Clone, Debug)]
-pub struct Lu {
+pub struct Lu<T: Real = f64> {
     d: usize,
-    lu: Vec<f64>,
+    lu: Vec<T>,
     /// At step k, row k was exchanged with row `swaps[k]` ≥ k.
     swaps: Vec<usize>,
     /// +1 or −1: the sign of the row permutation.
-    sign: f64,
+    sign: T,
     nonsingular: bool,
 }
 
 impl Lu {
-    /// Factorises the d × d matrix `a`.
+    /// Factorises the d × d `f64` matrix `a` (`f64`-only, so that literals need no
+    /// annotation; [`Lu::with_dim`] and [`Lu::factor`] for another scalar type).
     ///
     /// # Panics
     /// If `a` has fewer than d² entries.
@@ -39,15 +42,17 @@ impl Lu {
         lu.factor(a);
         lu
     }
+}
 
+impl<T: Real> Lu<T> {
     /// Buffers for factorising d × d matrices with [`Lu::factor`], holding no factors yet
     /// (singular until the first `factor`).
     pub fn with_dim(d: usize) -> Self {
         Self {
             d,
-            lu: vec![0.0; d * d],
+            lu: vec![T::ZERO; d * d],
             swaps: vec![0; d],
-            sign: 1.0,
+            sign: T::ONE,
             nonsingular: false,
         }
     }
@@ -56,7 +61,7 @@ impl Lu {
     ///
     /// # Panics
     /// If `a` has fewer than d² entries.
-    pub fn factor(&mut self, a: &[f64]) {
+    pub fn factor(&mut self, a: &[T]) {
         let d = self.d;
         assert!(
             a.len() >= d * d,
@@ -65,7 +70,7 @@ impl Lu {
         );
         let lu = &mut self.lu;
         lu.copy_from_slice(&a[..d * d]);
-        self.sign = 1.0;
+        self.sign = T::ONE;
         self.nonsingular = true;
         for k in 0..d {
             let mut piv = k;
@@ -78,7 +83,7 @@ impl Lu {
                 }
             }
             self.swaps[k] = piv;
-            if best == 0.0 || !best.is_finite() {
+            if best == T::ZERO || !best.is_finite() {
                 self.nonsingular = false;
                 continue;
             }
@@ -93,7 +98,8 @@ impl Lu {
                 let f = lu[i * d + k] / pivot;
                 lu[i * d + k] = f;
                 for j in k + 1..d {
-                    lu[i * d + j] -= f * lu[k * d + j];
+                    let u = f * lu[k * d + j];
+                    lu[i * d + j] -= u;
                 }
             }
         }
@@ -111,18 +117,18 @@ impl Lu {
     }
 
     /// det A = sign · Π U_kk (0 when a pivot vanished).
-    pub fn det(&self) -> f64 {
+    pub fn det(&self) -> T {
         if !self.nonsingular {
-            return 0.0;
+            return T::ZERO;
         }
         let d = self.d;
         (0..d).fold(self.sign, |p, k| p * self.lu[k * d + k])
     }
 
     /// ln |det A| (−∞ when singular).
-    pub fn log_abs_det(&self) -> f64 {
+    pub fn log_abs_det(&self) -> T {
         if !self.nonsingular {
-            return f64::NEG_INFINITY;
+            return T::from_f64(f64::NEG_INFINITY);
         }
         let d = self.d;
         (0..d).map(|k| self.lu[k * d + k].abs().ln()).sum()
@@ -130,42 +136,43 @@ impl Lu {
 
     /// Solves A x = b in place (`b` of length d). Meaningful only when
     /// [`Lu::is_nonsingular`].
-    pub fn solve_in_place(&self, b: &mut [f64]) {
+    pub fn solve_in_place(&self, b: &mut [T]) {
         let d = self.d;
         for k in 0..d {
             b.swap(k, self.swaps[k]);
         }
         for i in 0..d {
-            let s: f64 = (0..i).map(|j| self.lu[i * d + j] * b[j]).sum();
+            let s: T = (0..i).map(|j| self.lu[i * d + j] * b[j]).sum();
             b[i] -= s;
         }
         for i in (0..d).rev() {
-            let s: f64 = (i + 1..d).map(|j| self.lu[i * d + j] * b[j]).sum();
+            let s: T = (i + 1..d).map(|j| self.lu[i * d + j] * b[j]).sum();
             b[i] = (b[i] - s) / self.lu[i * d + i];
         }
     }
 
     /// Solves A x = b in place when A is nonsingular: det A, or `None` when A is singular or
     /// the solution is not finite.
-    pub fn solve_checked(&self, b: &mut [f64]) -> Option<f64> {
+    pub fn solve_checked(&self, b: &mut [T]) -> Option<T> {
         if !self.nonsingular {
             return None;
         }
         self.solve_in_place(b);
         let det = self.det();
-        (det != 0.0 && det.is_finite() && b[..self.d].iter().all(|v| v.is_finite())).then_some(det)
+        (det != T::ZERO && det.is_finite() && b[..self.d].iter().all(|v| v.is_finite()))
+            .then_some(det)
     }
 
     /// Solves Aᵀ x = b in place. Meaningful only when [`Lu::is_nonsingular`].
-    pub fn solve_transpose_in_place(&self, b: &mut [f64]) {
+    pub fn solve_transpose_in_place(&self, b: &mut [T]) {
         // Aᵀ = Uᵀ Lᵀ P: solve Uᵀ z = b, then Lᵀ w = z, then x = Pᵀ w.
         let d = self.d;
         for i in 0..d {
-            let s: f64 = (0..i).map(|j| self.lu[j * d + i] * b[j]).sum();
+            let s: T = (0..i).map(|j| self.lu[j * d + i] * b[j]).sum();
             b[i] = (b[i] - s) / self.lu[i * d + i];
         }
         for i in (0..d).rev() {
-            let s: f64 = (i + 1..d).map(|j| self.lu[j * d + i] * b[j]).sum();
+            let s: T = (i + 1..d).map(|j| self.lu[j * d + i] * b[j]).sum();
             b[i] -= s;
         }
         for k in (0..d).rev() {
@@ -175,11 +182,11 @@ impl Lu {
 
     /// Writes A⁻¹ into `out` (d² entries). Row i of A⁻¹ solves Aᵀ x = eᵢ, so each row is
     /// solved in place. Meaningful only when [`Lu::is_nonsingular`].
-    pub fn inverse_into(&self, out: &mut [f64]) {
+    pub fn inverse_into(&self, out: &mut [T]) {
         let d = self.d;
         for (i, row) in out[..d * d].chunks_exact_mut(d).enumerate() {
-            row.fill(0.0);
-            row[i] = 1.0;
+            row.fill(T::ZERO);
+            row[i] = T::ONE;
             self.solve_transpose_in_place(row);
         }
     }
@@ -207,7 +214,7 @@ pub fn matmul_into(a: &[f64], b: &[f64], d: usize, out: &mut [f64]) {
 }
 
 /// `out ← aᵀ` for a d × d matrix.
-pub fn transpose_into(a: &[f64], d: usize, out: &mut [f64]) {
+pub fn transpose_into<T: Real>(a: &[T], d: usize, out: &mut [T]) {
     for i in 0..d {
         for j in 0..d {
             out[j * d + i] = a[i * d + j];
@@ -217,13 +224,13 @@ pub fn transpose_into(a: &[f64], d: usize, out: &mut [f64]) {
 
 /// The cofactor matrix C of `a`: C_ij = (−1)^{i+j} det(minor_ij), so that ∂ det A / ∂A = C,
 /// also for singular A.
-pub fn cofactor_matrix(a: &[f64], d: usize, out: &mut [f64]) {
+pub fn cofactor_matrix<T: Real>(a: &[T], d: usize, out: &mut [T]) {
     if d == 1 {
-        out[0] = 1.0;
+        out[0] = T::ONE;
         return;
     }
     let m = d - 1;
-    let mut minor = vec![0.0; m * m];
+    let mut minor = vec![T::ZERO; m * m];
     let mut lu = Lu::with_dim(m);
     for i in 0..d {
         for j in 0..d {
@@ -235,7 +242,7 @@ pub fn cofactor_matrix(a: &[f64], d: usize, out: &mut [f64]) {
                 }
             }
             lu.factor(&minor);
-            let sign = if (i + j) % 2 == 0 { 1.0 } else { -1.0 };
+            let sign = if (i + j) % 2 == 0 { T::ONE } else { -T::ONE };
             out[i * d + j] = sign * lu.det();
         }
     }

@@ -10,6 +10,7 @@
 //! same way whichever thread runs it, so results do not depend on the thread count.
 
 use crate::fma::mul_add;
+use crate::real::Real;
 use std::cell::Cell;
 use std::sync::atomic::{AtomicBool, Ordering};
 
@@ -229,14 +230,14 @@ const DOT_LANES: usize = 8;
 
 /// Σ xᵢ yᵢ over [`DOT_LANES`] interleaved partial sums, added pairwise at the end: a fixed
 /// order, so the result does not depend on where the slices sit in memory.
-pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
-    let mut acc = [0.0; DOT_LANES];
+pub(crate) fn dot<T: Real>(x: &[T], y: &[T]) -> T {
+    let mut acc = [T::ZERO; DOT_LANES];
     let (xc, yc) = (x.chunks_exact(DOT_LANES), y.chunks_exact(DOT_LANES));
-    let tail: f64 = xc
+    let tail: T = xc
         .remainder()
         .iter()
         .zip(yc.remainder())
-        .fold(0.0, |s, (a, b)| mul_add(*a, *b, s));
+        .fold(T::ZERO, |s, (a, b)| mul_add(*a, *b, s));
     for (xs, ys) in xc.zip(yc) {
         for ((s, a), b) in acc.iter_mut().zip(xs).zip(ys) {
             *s = mul_add(*a, *b, *s);
@@ -246,7 +247,8 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     while width > 1 {
         width /= 2;
         for l in 0..width {
-            acc[l] += acc[l + width];
+            let upper = acc[l + width];
+            acc[l] += upper;
         }
     }
     acc[0] + tail

@@ -8,6 +8,8 @@ pub mod io;
 pub mod matrix;
 pub mod network;
 pub mod optim;
+mod pool;
+mod real;
 pub mod tape;
 pub mod trainer;
 
@@ -20,4 +22,5 @@ pub use network::{
     SpectralNorm, Workspace,
 };
 pub use optim::{Adam, AdamConfig, LrSchedule, clip_grad_norm};
+pub use real::Real;
 pub use tape::{Gradients, Tape, TapeError, Var};

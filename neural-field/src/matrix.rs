@@ -1,115 +1,43 @@
-//! A dense, row-major `f64` matrix: the value type of every tape node.
+//! A dense, row-major matrix of a [`Real`] (`f64` by default): the value type of every tape node.
 
+use crate::pool::{pooled_buffer, recycle, zeroed_buffer};
+use crate::real::Real;
 use faer::{Accum, MatMut, MatRef, Par};
 use serde::{Deserialize, Serialize};
-use std::cell::RefCell;
-use std::collections::HashMap;
 
-/// Buffers at least this long (32 KiB) are recycled through a per-thread pool.
-const POOL_MIN_LEN: usize = 1 << 12;
-/// The pool keeps at most this many bytes per thread: enough for every buffer of one training
-/// step's tapes at 700 points (≈ 430 MiB on one thread), so a steady training loop reuses them
-/// all. (1 GiB raised the peak at 7 000 points from 0.73 to 1.0 GB; 512 MiB: 0.77 GB.)
-const POOL_MAX_BYTES: usize = 512 << 20;
-
-/// Per-thread free lists of large buffers, by capacity. A training loop builds a fresh tape
-/// every step; without recycling, the allocator returned those megabytes to the OS and every
-/// step page-faulted all of them back in (measured ~13 000 page faults per forward + backward
-/// at width 64, batch 1000). Each step asks for the same sizes as the last, so a request takes
-/// a buffer of exactly its length when there is one (a first fit within 2× left ~50 requests
-/// per step unserved), else the smallest one up to twice its length.
-#[derive(Default)]
-struct BufferPool {
-    free: HashMap<usize, Vec<Vec<f64>>>,
-    bytes: usize,
-}
-
-thread_local! {
-    static POOL: RefCell<BufferPool> = RefCell::new(BufferPool::default());
-}
-
-/// A buffer of `len` whose contents are unspecified: a recycled one when large (holding the
-/// values of its last use), else fresh zeros. Callers overwrite every entry.
-fn pooled_buffer(len: usize) -> Vec<f64> {
-    if len >= POOL_MIN_LEN {
-        let reused = POOL
-            .try_with(|p| {
-                let mut p = p.borrow_mut();
-                let cap = if p.free.get(&len).is_some_and(|v| !v.is_empty()) {
-                    len
-                } else {
-                    // No exact match: the smallest pooled capacity up to 2 × len.
-                    p.free
-                        .iter()
-                        .filter(|(c, v)| **c > len && **c <= 2 * len && !v.is_empty())
-                        .map(|(c, _)| *c)
-                        .min()?
-                };
-                let b = p.free.get_mut(&cap)?.pop()?;
-                p.bytes -= b.capacity() * 8;
-                Some(b)
-            })
-            .ok()
-            .flatten();
-        if let Some(mut b) = reused {
-            // Within capacity: shrinking keeps the old values, growing fills with zeros.
-            b.resize(len, 0.0);
-            return b;
-        }
-    }
-    vec![0.0; len]
-}
-
-/// A zeroed buffer of `len`, recycled when large.
-fn zeroed_buffer(len: usize) -> Vec<f64> {
-    let mut b = pooled_buffer(len);
-    if len >= POOL_MIN_LEN {
-        b.fill(0.0);
-    }
-    b
-}
-
-fn recycle(buf: Vec<f64>) {
-    let bytes = buf.capacity() * 8;
-    if buf.capacity() >= POOL_MIN_LEN {
-        let _ = POOL.try_with(|p| {
-            let mut p = p.borrow_mut();
-            if p.bytes + bytes <= POOL_MAX_BYTES {
-                p.bytes += bytes;
-                p.free.entry(buf.capacity()).or_default().push(buf);
-            }
-        });
-    }
-}
-
-/// A dense row-major matrix of `f64` (`rows × cols`, element `(i, j)` at `data[i * cols + j]`).
+/// A dense row-major matrix of `T` (`f64` unless named; `rows × cols`, element `(i, j)` at `data[i * cols + j]`).
 ///
 /// A batch of `B` points in ℝⁿ is a `B × n` matrix; a batch of `B` small `d × d` matrices is a
 /// `B × (d·d)` matrix whose row `b` holds matrix `b` in row-major order.
 ///
 /// Large buffers (≥ 32 KiB) are recycled through a per-thread pool of at most 512 MiB, so
-/// building a tape per training step does not page-fault its memory back in every step.
+/// building a tape per training step does not page-fault its memory back in every step (one
+/// pool per scalar type).
 #[derive(Debug, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "MatrixFields")]
-pub struct Matrix {
+#[serde(
+    try_from = "MatrixFields<T>",
+    bound(serialize = "T: Real", deserialize = "T: Real")
+)]
+pub struct Matrix<T: Real = f64> {
     rows: usize,
     cols: usize,
-    data: Vec<f64>,
+    data: Vec<T>,
 }
 
 /// The serialised fields of a [`Matrix`], checked before they become one.
 #[derive(Deserialize)]
-struct MatrixFields {
+#[serde(bound(deserialize = "T: Real"))]
+struct MatrixFields<T> {
     rows: usize,
     cols: usize,
-    data: Vec<f64>,
+    data: Vec<T>,
 }
 
-impl TryFrom<MatrixFields> for Matrix {
+impl<T: Real> TryFrom<MatrixFields<T>> for Matrix<T> {
     type Error = String;
 
     /// Rejects data whose length is not `rows × cols` (it would index out of bounds later).
-    fn try_from(m: MatrixFields) -> Result<Self, String> {
+    fn try_from(m: MatrixFields<T>) -> Result<Self, String> {
         if m.rows.checked_mul(m.cols) != Some(m.data.len()) {
             return Err(format!(
                 "matrix of {} × {} with {} entries",
@@ -126,7 +54,7 @@ impl TryFrom<MatrixFields> for Matrix {
     }
 }
 
-impl Clone for Matrix {
+impl<T: Real> Clone for Matrix<T> {
     fn clone(&self) -> Self {
         let mut data = pooled_buffer(self.data.len());
         data.copy_from_slice(&self.data);
@@ -138,13 +66,13 @@ impl Clone for Matrix {
     }
 }
 
-impl Drop for Matrix {
+impl<T: Real> Drop for Matrix<T> {
     fn drop(&mut self) {
         recycle(std::mem::take(&mut self.data));
     }
 }
 
-impl Matrix {
+impl<T: Real> Matrix<T> {
     /// A `rows × cols` matrix of zeros.
     pub fn zeros(rows: usize, cols: usize) -> Self {
         Self {
@@ -165,7 +93,7 @@ impl Matrix {
     }
 
     /// A `rows × cols` matrix with every entry equal to `value`.
-    pub fn filled(rows: usize, cols: usize, value: f64) -> Self {
+    pub fn filled(rows: usize, cols: usize, value: T) -> Self {
         let mut m = Self::scratch(rows, cols);
         m.data.fill(value);
         m
@@ -176,7 +104,7 @@ impl Matrix {
     /// # Panics
     /// If `data.len() != rows * cols`.
     #[track_caller]
-    pub fn from_vec(rows: usize, cols: usize, data: Vec<f64>) -> Self {
+    pub fn from_vec(rows: usize, cols: usize, data: Vec<T>) -> Self {
         assert_eq!(
             data.len(),
             rows * cols,
@@ -191,7 +119,7 @@ impl Matrix {
     /// # Panics
     /// If `data.len() != rows * cols`.
     #[track_caller]
-    pub fn from_slice(rows: usize, cols: usize, data: &[f64]) -> Self {
+    pub fn from_slice(rows: usize, cols: usize, data: &[T]) -> Self {
         assert_eq!(
             data.len(),
             rows * cols,
@@ -208,7 +136,7 @@ impl Matrix {
     /// # Panics
     /// If the rows have different lengths.
     #[track_caller]
-    pub fn from_rows(rows: &[&[f64]]) -> Self {
+    pub fn from_rows(rows: &[&[T]]) -> Self {
         let cols = rows.first().map_or(0, |r| r.len());
         let mut data = Vec::with_capacity(rows.len() * cols);
         for r in rows {
@@ -226,7 +154,7 @@ impl Matrix {
     pub fn identity(n: usize) -> Self {
         let mut m = Self::zeros(n, n);
         for i in 0..n {
-            m.data[i * n + i] = 1.0;
+            m.data[i * n + i] = T::ONE;
         }
         m
     }
@@ -257,17 +185,17 @@ impl Matrix {
     }
 
     /// The row-major entries.
-    pub fn as_slice(&self) -> &[f64] {
+    pub fn as_slice(&self) -> &[T] {
         &self.data
     }
 
     /// The row-major entries, mutably.
-    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+    pub fn as_mut_slice(&mut self) -> &mut [T] {
         &mut self.data
     }
 
     /// Consumes the matrix and returns its row-major buffer.
-    pub fn into_vec(mut self) -> Vec<f64> {
+    pub fn into_vec(mut self) -> Vec<T> {
         std::mem::take(&mut self.data)
     }
 
@@ -276,7 +204,7 @@ impl Matrix {
     /// # Panics
     /// If `i >= rows`.
     #[track_caller]
-    pub fn row(&self, i: usize) -> &[f64] {
+    pub fn row(&self, i: usize) -> &[T] {
         assert!(i < self.rows, "row {i} out of range for {} rows", self.rows);
         &self.data[i * self.cols..(i + 1) * self.cols]
     }
@@ -286,7 +214,7 @@ impl Matrix {
     /// # Panics
     /// If `i >= rows`.
     #[track_caller]
-    pub fn row_mut(&mut self, i: usize) -> &mut [f64] {
+    pub fn row_mut(&mut self, i: usize) -> &mut [T] {
         assert!(i < self.rows, "row {i} out of range for {} rows", self.rows);
         &mut self.data[i * self.cols..(i + 1) * self.cols]
     }
@@ -296,7 +224,7 @@ impl Matrix {
     /// # Panics
     /// If out of range.
     #[track_caller]
-    pub fn get(&self, i: usize, j: usize) -> f64 {
+    pub fn get(&self, i: usize, j: usize) -> T {
         assert!(
             i < self.rows && j < self.cols,
             "({i}, {j}) out of range for {}×{}",
@@ -311,7 +239,7 @@ impl Matrix {
     /// # Panics
     /// If out of range.
     #[track_caller]
-    pub fn set(&mut self, i: usize, j: usize, value: f64) {
+    pub fn set(&mut self, i: usize, j: usize, value: T) {
         assert!(
             i < self.rows && j < self.cols,
             "({i}, {j}) out of range for {}×{}",
@@ -333,8 +261,8 @@ impl Matrix {
     }
 
     /// The largest absolute entry (0 for an empty matrix).
-    pub fn max_abs(&self) -> f64 {
-        self.data.iter().fold(0.0_f64, |m, x| m.max(x.abs()))
+    pub fn max_abs(&self) -> T {
+        self.data.iter().fold(T::ZERO, |m, x| m.max(x.abs()))
     }
 
     /// True when every entry is finite.
@@ -342,13 +270,23 @@ impl Matrix {
         self.data.iter().all(|x| x.is_finite())
     }
 
+    /// The matrix in another scalar type, entry by entry through f64 (rounded to nearest when
+    /// narrowing, exact when widening).
+    pub fn cast<U: Real>(&self) -> Matrix<U> {
+        let mut m = Matrix::scratch(self.rows, self.cols);
+        for (y, x) in m.data.iter_mut().zip(&self.data) {
+            *y = U::from_f64(x.to_f64());
+        }
+        m
+    }
+
     /// A faer view of this matrix.
-    pub fn as_faer(&self) -> MatRef<'_, f64> {
+    pub fn as_faer(&self) -> MatRef<'_, T> {
         MatRef::from_row_major_slice(&self.data, self.rows, self.cols)
     }
 
     /// A mutable faer view of this matrix.
-    pub fn as_faer_mut(&mut self) -> MatMut<'_, f64> {
+    pub fn as_faer_mut(&mut self) -> MatMut<'_, T> {
         MatMut::from_row_major_slice_mut(&mut self.data, self.rows, self.cols)
     }
 
@@ -357,13 +295,13 @@ impl Matrix {
     /// # Panics
     /// If `self.cols() != rhs.rows()`.
     #[track_caller]
-    pub fn matmul(&self, rhs: &Matrix) -> Matrix {
+    pub fn matmul(&self, rhs: &Matrix<T>) -> Matrix<T> {
         assert_eq!(
             self.cols, rhs.rows,
             "matmul: {}×{} · {}×{}",
             self.rows, self.cols, rhs.rows, rhs.cols
         );
-        let mut out = Matrix::zeros(self.rows, rhs.cols);
+        let mut out = Self::zeros(self.rows, rhs.cols);
         gemm(
             &mut out,
             Accum::Replace,
@@ -387,12 +325,12 @@ pub(crate) enum Transpose {
 
 /// `dst (=|+=) op(a) · op(b)` through faer, single-threaded.
 #[track_caller]
-pub(crate) fn gemm(
-    dst: &mut Matrix,
+pub(crate) fn gemm<T: Real>(
+    dst: &mut Matrix<T>,
     accum: Accum,
-    a: &Matrix,
+    a: &Matrix<T>,
     ta: Transpose,
-    b: &Matrix,
+    b: &Matrix<T>,
     tb: Transpose,
 ) {
     let av = match ta {
@@ -405,11 +343,11 @@ pub(crate) fn gemm(
     };
     if av.ncols() == 0 {
         if matches!(accum, Accum::Replace) {
-            dst.data.fill(0.0);
+            dst.data.fill(T::ZERO);
         }
         return;
     }
-    faer::linalg::matmul::matmul(dst.as_faer_mut(), accum, av, bv, 1.0, Par::Seq);
+    faer::linalg::matmul::matmul(dst.as_faer_mut(), accum, av, bv, T::ONE, Par::Seq);
     clear_upper_vector_state();
 }
 

@@ -4,21 +4,23 @@
 use super::spectral::sigma_hat;
 use super::{LAYER_NORM_EPS, Layer, Network, weight_indices};
 use crate::matrix::Matrix;
+use crate::real::Real;
 use crate::tape::{Gradients, Tape, Var};
 
 impl Network {
-    /// Puts the parameters on `tape` as leaves (one per tensor), with spectral normalisation
-    /// applied on the tape when enabled.
-    pub fn params_on_tape(&self, tape: &mut Tape) -> NetParams {
+    /// Puts the parameters on `tape` as leaves (one per tensor, rounded to `T`), with spectral
+    /// normalisation applied on the tape when enabled.
+    pub fn params_on_tape<T: Real>(&self, tape: &mut Tape<T>) -> NetParams {
         let leaves: Vec<Var> = self
             .tensors
             .iter()
             .map(|t| {
-                tape.leaf(Matrix::from_slice(
-                    t.rows,
-                    t.cols,
-                    &self.params[t.offset..t.offset + t.len()],
-                ))
+                let values = &self.params[t.offset..t.offset + t.len()];
+                let mut m = Matrix::scratch(t.rows, t.cols);
+                for (x, p) in m.as_mut_slice().iter_mut().zip(values) {
+                    *x = T::from_f64(*p);
+                }
+                tape.leaf(m)
             })
             .collect();
         let mut effective = leaves.clone();
@@ -31,14 +33,14 @@ impl Network {
                     let mut uv = Matrix::zeros(t.rows, t.cols);
                     for (r, ur) in u.iter().enumerate() {
                         for (x, vc) in uv.row_mut(r).iter_mut().zip(v) {
-                            *x = ur * vc;
+                            *x = T::from_f64(ur * vc);
                         }
                     }
                     let uv = tape.constant(uv);
                     let prod = tape.mul(leaves[i], uv);
                     let sigma = tape.sum(prod);
-                    let inv = tape.powf_unchecked(sigma, -1.0);
-                    let s = tape.affine(inv, sn.coefficient, 0.0);
+                    let inv = tape.powf_unchecked(sigma, -T::ONE);
+                    let s = tape.affine(inv, T::from_f64(sn.coefficient), T::ZERO);
                     effective[i] = tape.scale_by(leaves[i], s);
                 }
             }
@@ -56,9 +58,9 @@ impl Network {
     /// # Panics
     /// If the shapes do not match the network's dimension.
     #[track_caller]
-    pub fn forward_tape(
+    pub fn forward_tape<T: Real>(
         &self,
-        tape: &mut Tape,
+        tape: &mut Tape<T>,
         p: &NetParams,
         x: Var,
         t: f64,
@@ -77,7 +79,7 @@ impl Network {
         let k = tangents.len();
         let time = self.spec.time_input;
         let mut s = if time {
-            let tcol = tape.constant(Matrix::filled(b, 1, t));
+            let tcol = tape.constant(Matrix::filled(b, 1, T::from_f64(t)));
             tape.stack_cols(&[x, tcol])
         } else {
             x
@@ -145,7 +147,13 @@ impl Network {
     /// # Panics
     /// If `x` is not `B × d`, or the network's output dimension is not d.
     #[track_caller]
-    pub fn jacobian_tape(&self, tape: &mut Tape, p: &NetParams, x: Var, t: f64) -> (Var, Var) {
+    pub fn jacobian_tape<T: Real>(
+        &self,
+        tape: &mut Tape<T>,
+        p: &NetParams,
+        x: Var,
+        t: f64,
+    ) -> (Var, Var) {
         let d = self.spec.input_dim;
         assert_eq!(
             self.spec.outputs(),
@@ -157,7 +165,7 @@ impl Network {
             .map(|i| {
                 let mut e = Matrix::zeros(b, d);
                 for r in 0..b {
-                    e.set(r, i, 1.0);
+                    e.set(r, i, T::ONE);
                 }
                 tape.constant(e)
             })
@@ -172,21 +180,21 @@ impl Network {
 /// Layer norm with forward tangents on a stack of `1 + k` blocks of `b` rows, from ordinary
 /// differentiable ops: with c = h − μ(h), r = (mean(c²) + ε)^{−1/2}, n = c r, the tangent is
 /// ṅ = r (ċ − n · mean(n ⊙ ċ)), ċ = ḣ − mean(ḣ).
-fn layer_norm_jvp(tape: &mut Tape, s: Var, b: usize, k: usize) -> Var {
+fn layer_norm_jvp<T: Real>(tape: &mut Tape<T>, s: Var, b: usize, k: usize) -> Var {
     if k == 0 {
-        return tape.layer_norm(s, LAYER_NORM_EPS);
+        return tape.layer_norm(s, T::from_f64(LAYER_NORM_EPS));
     }
-    let center = |tape: &mut Tape, h: Var| {
+    let center = |tape: &mut Tape<T>, h: Var| {
         let mu = tape.row_mean(h);
-        let neg = tape.scale(mu, -1.0);
+        let neg = tape.scale(mu, -T::ONE);
         tape.add_col(h, neg)
     };
     let h = tape.slice_rows(s, 0, b);
     let c = center(tape, h);
     let c2 = tape.square(c);
     let var = tape.row_mean(c2);
-    let ve = tape.affine(var, 1.0, LAYER_NORM_EPS);
-    let r = tape.powf_unchecked(ve, -0.5);
+    let ve = tape.affine(var, T::ONE, T::from_f64(LAYER_NORM_EPS));
+    let r = tape.powf_unchecked(ve, T::from_f64(-0.5));
     let n = tape.scale_rows(c, r);
     let mut blocks = vec![n];
     for i in 1..=k {
@@ -214,12 +222,12 @@ impl NetParams {
         &self.leaves
     }
 
-    /// The flat parameter gradient (same order as [`Network::params`]); zeros where the
-    /// seeds do not reach.
-    pub fn gradient(&self, grads: &Gradients) -> Vec<f64> {
+    /// The flat parameter gradient (same order as [`Network::params`], in f64 whatever the
+    /// tape's scalar); zeros where the seeds do not reach.
+    pub fn gradient<T: Real>(&self, grads: &Gradients<T>) -> Vec<f64> {
         let mut out = Vec::new();
         for &l in &self.leaves {
-            out.extend_from_slice(grads.get_or_zeros(l).as_slice());
+            out.extend(grads.get_or_zeros(l).as_slice().iter().map(|x| x.to_f64()));
         }
         out
     }
@@ -229,12 +237,14 @@ impl NetParams {
     /// # Panics
     /// If `acc` has the wrong length.
     #[track_caller]
-    pub fn accumulate_gradient(&self, grads: &Gradients, acc: &mut [f64]) {
+    pub fn accumulate_gradient<T: Real>(&self, grads: &Gradients<T>, acc: &mut [f64]) {
         let mut off = 0;
         for &l in &self.leaves {
             let g = grads.get_or_zeros(l);
             let dst = &mut acc[off..off + g.len()];
-            dst.iter_mut().zip(g.as_slice()).for_each(|(a, b)| *a += b);
+            dst.iter_mut()
+                .zip(g.as_slice())
+                .for_each(|(a, b)| *a += b.to_f64());
             off += g.len();
         }
         assert_eq!(off, acc.len(), "accumulate_gradient: wrong length");

@@ -2,16 +2,16 @@
 
 use super::*;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     /// Elementwise activation σ(a).
     pub fn activation(&mut self, a: Var, act: Activation) -> Var {
-        let v = self.map(a, |x| act.value(x));
+        let v = self.map(a, |x| act.value_in(x));
         self.push(Op::Act(a, act), v, &[a])
     }
 
     /// Elementwise σ′(a): the activation's derivative, itself differentiable (through σ″).
     pub fn activation_derivative(&mut self, a: Var, act: Activation) -> Var {
-        let v = self.map(a, |x| act.d1(x));
+        let v = self.map(a, |x| act.d1_in(x));
         self.push(Op::ActDeriv(a, act), v, &[a])
     }
 
@@ -50,7 +50,7 @@ impl Tape {
             let blk = &mut tail[(i - 1) * bn..i * bn];
             let zi = &src[i * bn..(i + 1) * bn];
             for ((o, z), d) in blk.iter_mut().zip(zi).zip(d1s.iter()) {
-                *o = d * z;
+                *o = *d * *z;
             }
         }
         if !needs {
@@ -86,7 +86,12 @@ impl Tape {
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_activation(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_activation(
+        &self,
+        i: usize,
+        g: &Matrix<T>,
+        grads: &mut [Option<Matrix<T>>],
+    ) {
         let val = &self.values;
         let out = &val[i];
         match &self.ops[i] {
@@ -94,16 +99,16 @@ impl Tape {
                 if let Some(ga) = self.slot(grads, *a) {
                     let act = *act;
                     match act {
-                        Activation::Tanh => zip3(ga, g, out, |gg, y| gg * (1.0 - y * y)),
-                        Activation::Sigmoid => zip3(ga, g, out, |gg, y| gg * y * (1.0 - y)),
-                        _ => zip3(ga, g, &val[a.0], |gg, z| gg * act.d1(z)),
+                        Activation::Tanh => zip3(ga, g, out, |gg, y| gg * (T::ONE - y * y)),
+                        Activation::Sigmoid => zip3(ga, g, out, |gg, y| gg * y * (T::ONE - y)),
+                        _ => zip3(ga, g, &val[a.0], |gg, z| gg * act.d1_in(z)),
                     }
                 }
             }
             Op::ActDeriv(a, act) => {
                 if let Some(ga) = self.slot(grads, *a) {
                     let act = *act;
-                    zip3(ga, g, &val[a.0], |gg, z| gg * act.d1_d2(z).1);
+                    zip3(ga, g, &val[a.0], |gg, z| gg * act.d2_in(z));
                 }
             }
             Op::ActJvp { a, rows, derivs } => {
@@ -120,7 +125,7 @@ impl Tape {
                     let (ga0, gat) = ga.split_at_mut(bn);
                     let (d1s, d2s) = derivs.as_slice().split_at(bn);
                     for ((o, gg), d1) in ga0.iter_mut().zip(&gs[..bn]).zip(d1s) {
-                        *o = if fresh { gg * d1 } else { *o + gg * d1 };
+                        *o = if fresh { *gg * *d1 } else { *o + *gg * *d1 };
                     }
                     for k in 1..blocks {
                         let gk = &gs[k * bn..(k + 1) * bn];

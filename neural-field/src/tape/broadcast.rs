@@ -2,7 +2,7 @@
 
 use super::*;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     /// Row-broadcast scale: row b of `a` (`B × n`) times `s[b]` (`s` is `B × 1`).
     ///
     /// # Panics
@@ -18,9 +18,9 @@ impl Tape {
         &mut self,
         a: Var,
         c: Var,
-        op: Op,
+        op: Op<T>,
         name: &str,
-        f: impl Fn(&mut f64, f64),
+        f: impl Fn(&mut T, T),
     ) -> Var {
         let (am, cm) = (&self.values[a.0], &self.values[c.0]);
         assert!(
@@ -64,7 +64,7 @@ impl Tape {
             v.row_mut(i)
                 .iter_mut()
                 .zip(rm.as_slice())
-                .for_each(|(x, y)| *x *= y);
+                .for_each(|(x, y)| *x *= *y);
         }
         self.push(Op::MulRow(a, r), v, &[a, r])
     }
@@ -84,7 +84,12 @@ impl Tape {
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_broadcast(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_broadcast(
+        &self,
+        i: usize,
+        g: &Matrix<T>,
+        grads: &mut [Option<Matrix<T>>],
+    ) {
         let val = &self.values;
         match &self.ops[i] {
             Op::ScaleRows(a, s) => {
@@ -95,7 +100,7 @@ impl Tape {
                         ga.row_mut(r)
                             .iter_mut()
                             .zip(g.row(r))
-                            .for_each(|(x, y)| *x += f * y);
+                            .for_each(|(x, y)| *x += f * *y);
                     }
                 }
                 if let Some(gs) = self.slot(grads, *s) {
@@ -110,7 +115,7 @@ impl Tape {
                 }
                 if let Some(gc) = self.slot(grads, *c) {
                     for r in 0..g.rows() {
-                        gc.as_mut_slice()[r] += g.row(r).iter().sum::<f64>();
+                        gc.as_mut_slice()[r] += g.row(r).iter().sum::<T>();
                     }
                 }
             }
@@ -122,7 +127,7 @@ impl Tape {
                             .iter_mut()
                             .zip(g.row(r))
                             .zip(rm.as_slice())
-                            .for_each(|((x, y), w)| *x += y * w);
+                            .for_each(|((x, y), w)| *x += *y * *w);
                     }
                 }
                 if let Some(gr) = self.slot(grads, *rv) {
@@ -131,7 +136,7 @@ impl Tape {
                         gr.iter_mut()
                             .zip(g.row(r))
                             .zip(am.row(r))
-                            .for_each(|((x, y), w)| *x += y * w);
+                            .for_each(|((x, y), w)| *x += *y * *w);
                     }
                 }
             }

@@ -3,8 +3,8 @@
 
 use super::*;
 
-impl Tape {
-    pub(super) fn zip_with(&self, a: Var, b: Var, f: impl Fn(f64, f64) -> f64) -> Matrix {
+impl<T: Real> Tape<T> {
+    pub(super) fn zip_with(&self, a: Var, b: Var, f: impl Fn(T, T) -> T) -> Matrix<T> {
         let (am, bm) = (&self.values[a.0], &self.values[b.0]);
         let mut out = Matrix::scratch(am.rows(), am.cols());
         for ((o, &x), &y) in out
@@ -18,7 +18,7 @@ impl Tape {
         out
     }
 
-    pub(super) fn map(&self, a: Var, f: impl Fn(f64) -> f64) -> Matrix {
+    pub(super) fn map(&self, a: Var, f: impl Fn(T) -> T) -> Matrix<T> {
         let am = &self.values[a.0];
         let mut out = Matrix::scratch(am.rows(), am.cols());
         for (o, &x) in out.as_mut_slice().iter_mut().zip(am.as_slice()) {
@@ -61,13 +61,13 @@ impl Tape {
     }
 
     /// `c · a` for a constant `c`.
-    pub fn scale(&mut self, a: Var, c: f64) -> Var {
+    pub fn scale(&mut self, a: Var, c: T) -> Var {
         let v = self.map(a, |x| c * x);
         self.push(Op::Affine { a, scale: c }, v, &[a])
     }
 
     /// `c · a + shift` elementwise for constants `c`, `shift`.
-    pub fn affine(&mut self, a: Var, c: f64, shift: f64) -> Var {
+    pub fn affine(&mut self, a: Var, c: T, shift: T) -> Var {
         let v = self.map(a, |x| c * x + shift);
         self.push(Op::Affine { a, scale: c }, v, &[a])
     }
@@ -78,11 +78,15 @@ impl Tape {
     /// # Panics
     /// If the shapes differ or there is neither a base nor a term.
     #[track_caller]
-    pub fn lincomb(&mut self, base: Option<Var>, terms: &[(f64, Var)]) -> Var {
+    pub fn lincomb(&mut self, base: Option<Var>, terms: &[(T, Var)]) -> Var {
         let first = base
             .or_else(|| terms.first().map(|t| t.1))
             .expect("lincomb: no base and no terms");
-        let terms: Vec<(f64, Var)> = terms.iter().copied().filter(|(c, _)| *c != 0.0).collect();
+        let terms: Vec<(T, Var)> = terms
+            .iter()
+            .copied()
+            .filter(|(c, _)| *c != T::ZERO)
+            .collect();
         let shape = self.values[first.0].shape();
         let mut v = match base {
             Some(b) => self.values[b.0].clone(),
@@ -97,7 +101,7 @@ impl Tape {
                 tm.shape()
             );
             for (x, y) in v.as_mut_slice().iter_mut().zip(tm.as_slice()) {
-                *x += c * y;
+                *x += c * *y;
             }
         }
         let mut parents: Vec<Var> = terms.iter().map(|t| t.1).collect();
@@ -107,13 +111,13 @@ impl Tape {
 
     /// Elementwise cos.
     pub fn cos(&mut self, a: Var) -> Var {
-        let v = self.map(a, f64::cos);
+        let v = self.map(a, T::cos);
         self.push(Op::Unary(a, Unary::Cos), v, &[a])
     }
 
     /// Elementwise exp.
     pub fn exp(&mut self, a: Var) -> Var {
-        let v = self.map(a, f64::exp);
+        let v = self.map(a, T::exp);
         self.push(Op::Unary(a, Unary::Exp), v, &[a])
     }
 
@@ -124,9 +128,13 @@ impl Tape {
             .as_slice()
             .iter()
             .enumerate()
-            .find(|(_, x)| !(**x > 0.0 && x.is_finite()))
+            .find(|(_, x)| !(**x > T::ZERO && x.is_finite()))
         {
-            Some((index, &value)) => Err(TapeError::Domain { op, index, value }),
+            Some((index, &value)) => Err(TapeError::Domain {
+                op,
+                index,
+                value: value.to_f64(),
+            }),
             None => Ok(()),
         }
     }
@@ -137,7 +145,7 @@ impl Tape {
     /// [`TapeError::Domain`] if an entry is not positive (or not finite).
     pub fn log(&mut self, a: Var) -> Result<Var, TapeError> {
         self.check_positive(a, "log")?;
-        let v = self.map(a, f64::ln);
+        let v = self.map(a, T::ln);
         Ok(self.push(Op::Unary(a, Unary::Log), v, &[a]))
     }
 
@@ -151,21 +159,26 @@ impl Tape {
     ///
     /// # Errors
     /// [`TapeError::Domain`] if an entry is not positive (or not finite).
-    pub fn powf(&mut self, a: Var, p: f64) -> Result<Var, TapeError> {
+    pub fn powf(&mut self, a: Var, p: T) -> Result<Var, TapeError> {
         self.check_positive(a, "powf")?;
         let v = self.map(a, |x| x.powf(p));
         Ok(self.push(Op::Unary(a, Unary::Powf(p)), v, &[a]))
     }
 
     /// `aᵖ` without the domain check, for callers that guarantee positive entries.
-    pub(crate) fn powf_unchecked(&mut self, a: Var, p: f64) -> Var {
+    pub(crate) fn powf_unchecked(&mut self, a: Var, p: T) -> Var {
         let v = self.map(a, |x| x.powf(p));
         self.push(Op::Unary(a, Unary::Powf(p)), v, &[a])
     }
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_elementwise(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_elementwise(
+        &self,
+        i: usize,
+        g: &Matrix<T>,
+        grads: &mut [Option<Matrix<T>>],
+    ) {
         let val = &self.values;
         let out = &val[i];
         match &self.ops[i] {
@@ -182,7 +195,7 @@ impl Tape {
                     add_into(ga, g);
                 }
                 if let Some(gb) = self.slot(grads, *b) {
-                    axpy(gb, -1.0, g);
+                    axpy(gb, -T::ONE, g);
                 }
             }
             Op::Mul(a, b) => {
@@ -217,8 +230,8 @@ impl Tape {
                         Unary::Cos => zip3(ga, g, x, |gg, z| -gg * z.sin()),
                         Unary::Exp => zip3(ga, g, out, |gg, y| gg * y),
                         Unary::Log => zip3(ga, g, x, |gg, z| gg / z),
-                        Unary::Square => zip3(ga, g, x, |gg, z| 2.0 * gg * z),
-                        Unary::Powf(p) => zip3(ga, g, x, |gg, z| gg * p * z.powf(p - 1.0)),
+                        Unary::Square => zip3(ga, g, x, |gg, z| T::from_f64(2.0) * gg * z),
+                        Unary::Powf(p) => zip3(ga, g, x, |gg, z| gg * p * z.powf(p - T::ONE)),
                     }
                 }
             }

@@ -4,7 +4,7 @@
 use super::*;
 use crate::few_rows::dot;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     /// `linear`, `activation_jvp` and `matmul` fused, for a hidden width h much larger than the
     /// input width m and the output width p (random Fourier features: SDS-EF's coupling nets
     /// have m = p = d = 2 and h = 200, where general products of width 2 are dominated by
@@ -71,7 +71,7 @@ impl Tape {
         // Row r: the pre-activations Z of primal row r, kept for the reverse step (which
         // recomputes σ, σ′ and σ″ from them: a third of the memory traffic of keeping those).
         let mut zs = Matrix::scratch(if needs { rows } else { 0 }, h);
-        let (mut sig, mut d1, mut zdot) = (vec![0.0; h], vec![0.0; h], vec![0.0; h]);
+        let (mut sig, mut d1, mut zdot) = (vec![T::ZERO; h], vec![T::ZERO; h], vec![T::ZERO; h]);
         for r in 0..rows {
             pre_activation(um.row(r), am, Some(bm.as_slice()), &mut sig);
             if needs {
@@ -83,7 +83,7 @@ impl Tape {
             }
             for blk in 1..blocks {
                 pre_activation(um.row(blk * rows + r), am, None, &mut zdot);
-                zdot.iter_mut().zip(d1.iter()).for_each(|(z, d)| *z *= d);
+                zdot.iter_mut().zip(d1.iter()).for_each(|(z, d)| *z *= *d);
                 for (c, o) in out.row_mut(blk * rows + r).iter_mut().enumerate() {
                     *o = dot(&zdot, wt.row(c));
                 }
@@ -106,7 +106,7 @@ impl Tape {
 
     /// The reverse step of [`Tape::hidden_layer_jvp`]: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_hidden(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_hidden(&self, i: usize, g: &Matrix<T>, grads: &mut [Option<Matrix<T>>]) {
         let Op::HiddenJvp {
             u,
             a,
@@ -131,12 +131,13 @@ impl Tape {
             self.needs_grad[w.0],
         );
         // Accumulated here, added to the slots at the end: W's transposed (rows of h entries).
-        let mut gwt = vec![0.0; if need_w { p * h } else { 0 }];
-        let mut ga = vec![0.0; if need_a { m * h } else { 0 }];
-        let mut gb = vec![0.0; if need_b { h } else { 0 }];
+        let mut gwt = vec![T::ZERO; if need_w { p * h } else { 0 }];
+        let mut ga = vec![T::ZERO; if need_a { m * h } else { 0 }];
+        let mut gb = vec![T::ZERO; if need_b { h } else { 0 }];
         let mut gu = need_u.then(|| Matrix::zeros(um.rows(), m));
-        let (mut zbar, mut zdot, mut hbar) = (vec![0.0; h], vec![0.0; h], vec![0.0; h]);
-        let (mut sig, mut d1, mut d2) = (vec![0.0; h], vec![0.0; h], vec![0.0; h]);
+        let zeros = || vec![T::ZERO; h];
+        let (mut zbar, mut zdot, mut hbar) = (zeros(), zeros(), zeros());
+        let (mut sig, mut d1, mut d2) = (zeros(), zeros(), zeros());
         for r in 0..rows {
             sig.copy_from_slice(zs.row(r));
             act.apply_d1_d2(&mut sig, &mut d1, &mut d2);
@@ -147,7 +148,7 @@ impl Tape {
             zbar.iter_mut()
                 .zip(&hbar)
                 .zip(d1)
-                .for_each(|((z, hb), d)| *z = hb * d);
+                .for_each(|((z, hb), d)| *z = *hb * *d);
             if need_w {
                 for (c, gc) in g0.iter().enumerate() {
                     axpy_slice(&mut gwt[c * h..(c + 1) * h], *gc, sig);
@@ -164,18 +165,18 @@ impl Tape {
                     for (c, gc) in gi.iter().enumerate() {
                         let dst = &mut gwt[c * h..(c + 1) * h];
                         for ((x, zd), d) in dst.iter_mut().zip(&zdot).zip(d1) {
-                            *x += gc * (d * zd);
+                            *x += *gc * (*d * *zd);
                         }
                     }
                 }
                 for (((zb, hb), zd), dd) in zbar.iter_mut().zip(&hbar).zip(&zdot).zip(d2) {
-                    *zb += hb * zd * dd;
+                    *zb += *hb * *zd * *dd;
                 }
                 // ḡ_Żᵢ overwrites Żᵢ's buffer once Żᵢ has been used.
                 zdot.iter_mut()
                     .zip(&hbar)
                     .zip(d1)
-                    .for_each(|((z, hb), d)| *z = hb * d);
+                    .for_each(|((z, hb), d)| *z = *hb * *d);
                 if let Some(gu) = gu.as_mut() {
                     input_adjoint(am, &zdot, gu.row_mut(row));
                 }
@@ -194,7 +195,7 @@ impl Tape {
                 }
             }
             if need_b {
-                gb.iter_mut().zip(&zbar).for_each(|(x, z)| *x += z);
+                gb.iter_mut().zip(&zbar).for_each(|(x, z)| *x += *z);
             }
         }
         if let (Some(gu), Some(slot)) = (gu, self.slot(grads, u)) {
@@ -204,13 +205,13 @@ impl Tape {
             slot.as_mut_slice()
                 .iter_mut()
                 .zip(&ga)
-                .for_each(|(x, y)| *x += y);
+                .for_each(|(x, y)| *x += *y);
         }
         if let Some(slot) = self.slot(grads, b) {
             slot.as_mut_slice()
                 .iter_mut()
                 .zip(&gb)
-                .for_each(|(x, y)| *x += y);
+                .for_each(|(x, y)| *x += *y);
         }
         if let Some(slot) = self.slot(grads, w) {
             let s = slot.as_mut_slice();
@@ -225,10 +226,10 @@ impl Tape {
 
 /// `z ← x A (+ bias)` for one input row x (m entries), A `m × h`: h-wide axpys, one per
 /// input entry, in order.
-fn pre_activation(x: &[f64], a: &Matrix, bias: Option<&[f64]>, z: &mut [f64]) {
+fn pre_activation<T: Real>(x: &[T], a: &Matrix<T>, bias: Option<&[T]>, z: &mut [T]) {
     match bias {
         Some(b) => z.copy_from_slice(b),
-        None => z.fill(0.0),
+        None => z.fill(T::ZERO),
     }
     for (j, xj) in x.iter().enumerate() {
         axpy_slice(z, *xj, a.row(j));
@@ -236,21 +237,21 @@ fn pre_activation(x: &[f64], a: &Matrix, bias: Option<&[f64]>, z: &mut [f64]) {
 }
 
 /// `hbar ← W g` for one output-gradient row g (p entries), from Wᵀ (`p × h`).
-fn hidden_adjoint(wt: &Matrix, g: &[f64], hbar: &mut [f64]) {
-    hbar.fill(0.0);
+fn hidden_adjoint<T: Real>(wt: &Matrix<T>, g: &[T], hbar: &mut [T]) {
+    hbar.fill(T::ZERO);
     for (c, gc) in g.iter().enumerate() {
         axpy_slice(hbar, *gc, wt.row(c));
     }
 }
 
 /// `gx += A zbar` for one row: the input adjoint from the pre-activation adjoint.
-fn input_adjoint(a: &Matrix, zbar: &[f64], gx: &mut [f64]) {
+fn input_adjoint<T: Real>(a: &Matrix<T>, zbar: &[T], gx: &mut [T]) {
     for (j, x) in gx.iter_mut().enumerate() {
         *x += dot(a.row(j), zbar);
     }
 }
 
 /// `dst += c · src` entry by entry.
-fn axpy_slice(dst: &mut [f64], c: f64, src: &[f64]) {
-    dst.iter_mut().zip(src).for_each(|(x, y)| *x += c * y);
+fn axpy_slice<T: Real>(dst: &mut [T], c: T, src: &[T]) {
+    dst.iter_mut().zip(src).for_each(|(x, y)| *x += c * *y);
 }

@@ -2,7 +2,7 @@
 
 use super::*;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     /// Matrix product `a · b` (`m × k` times `k × n`), through faer.
     ///
     /// # Panics
@@ -45,7 +45,7 @@ impl Tape {
             v.row_mut(r)
                 .iter_mut()
                 .zip(bm.as_slice())
-                .for_each(|(x, b)| *x += b);
+                .for_each(|(x, b)| *x += *b);
         }
         self.push(
             Op::Linear {
@@ -91,7 +91,7 @@ impl Tape {
         let mut v = am.clone();
         for r in range.clone() {
             for (x, b) in v.row_mut(r).iter_mut().zip(bm.as_slice()) {
-                *x += b;
+                *x += *b;
             }
         }
         self.push(
@@ -108,7 +108,7 @@ impl Tape {
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_linear(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_linear(&self, i: usize, g: &Matrix<T>, grads: &mut [Option<Matrix<T>>]) {
         let val = &self.values;
         match &self.ops[i] {
             Op::MatMul(a, b) => {
@@ -131,7 +131,7 @@ impl Tape {
                 if let Some(gb) = self.slot(grads, *bias) {
                     let gb = gb.as_mut_slice();
                     for r in *start..*end {
-                        gb.iter_mut().zip(g.row(r)).for_each(|(x, y)| *x += y);
+                        gb.iter_mut().zip(g.row(r)).for_each(|(x, y)| *x += *y);
                     }
                 }
             }
@@ -145,7 +145,7 @@ impl Tape {
                 if let Some(gb) = self.slot(grads, *b) {
                     let gb = gb.as_mut_slice();
                     for r in 0..*rows {
-                        gb.iter_mut().zip(g.row(r)).for_each(|(p, q)| *p += q);
+                        gb.iter_mut().zip(g.row(r)).for_each(|(p, q)| *p += *q);
                     }
                 }
             }

@@ -3,6 +3,7 @@
 use crate::activation::Activation;
 use crate::dense::{Lu, cofactor_matrix, square_dim, transpose_into};
 use crate::matrix::{Matrix, Transpose, gemm};
+use crate::real::Real;
 use faer::Accum;
 use std::sync::atomic::{AtomicU64, Ordering};
 use thiserror::Error;
@@ -79,16 +80,16 @@ pub enum TapeError {
 
 /// Elementwise functions without a network role.
 #[derive(Clone, Copy, Debug)]
-enum Unary {
+enum Unary<T> {
     Cos,
     Exp,
     Log,
     Square,
-    Powf(f64),
+    Powf(T),
 }
 
 #[derive(Clone, Debug)]
-enum Op {
+enum Op<T: Real> {
     Input,
     MatMul(Var, Var),
     AddBias {
@@ -102,11 +103,11 @@ enum Op {
     Mul(Var, Var),
     Affine {
         a: Var,
-        scale: f64,
+        scale: T,
     },
     LinComb {
         base: Option<Var>,
-        terms: Vec<(f64, Var)>,
+        terms: Vec<(T, Var)>,
     },
     Act(Var, Activation),
     ActDeriv(Var, Activation),
@@ -114,7 +115,7 @@ enum Op {
     ActJvp {
         a: Var,
         rows: usize,
-        derivs: Matrix,
+        derivs: Matrix<T>,
     },
     Linear {
         x: Var,
@@ -130,9 +131,9 @@ enum Op {
         w: Var,
         act: Activation,
         rows: usize,
-        zs: Matrix,
+        zs: Matrix<T>,
     },
-    Unary(Var, Unary),
+    Unary(Var, Unary<T>),
     Sum(Var),
     Mean(Var),
     RowSum(Var),
@@ -153,7 +154,7 @@ enum Op {
     ScaleBy(Var, Var),
     LayerNorm {
         a: Var,
-        eps: f64,
+        eps: T,
     },
     RowsMatVec(Var, Var),
     RowsSolve(Var, Var),
@@ -163,7 +164,8 @@ enum Op {
     RowsLogDet(Var),
 }
 
-/// A reverse-mode autodiff tape over row-major `f64` matrices.
+/// A reverse-mode autodiff tape over row-major matrices of `T` (`f64` unless named; `f32`
+/// for half the memory traffic and twice the SIMD lanes, with its own tanh kernel).
 ///
 /// Nodes are appended in creation order, so every node's inputs precede it and
 /// [`Tape::backward`] is a single reverse sweep. Leaves come from [`Tape::constant`] (no
@@ -179,14 +181,14 @@ enum Op {
 /// let grads = tape.backward(loss);
 /// assert_eq!(grads.get(x).unwrap().as_slice(), &[2.0, 4.0, 6.0, 8.0]);
 /// ```
-pub struct Tape {
+pub struct Tape<T: Real = f64> {
     id: TapeId,
-    ops: Vec<Op>,
-    values: Vec<Matrix>,
+    ops: Vec<Op<T>>,
+    values: Vec<Matrix<T>>,
     needs_grad: Vec<bool>,
 }
 
-impl Default for Tape {
+impl<T: Real> Default for Tape<T> {
     fn default() -> Self {
         Self {
             id: TapeId::fresh(),
@@ -199,20 +201,20 @@ impl Default for Tape {
 
 /// Gradients from one reverse sweep: ∂(seeded scalar)/∂node for every node the seeds reach.
 #[derive(Debug, Clone)]
-pub struct Gradients {
+pub struct Gradients<T: Real = f64> {
     tape: TapeId,
-    grads: Vec<Option<Matrix>>,
+    grads: Vec<Option<Matrix<T>>>,
     shapes: Vec<(usize, usize)>,
 }
 
-impl Gradients {
+impl<T: Real> Gradients<T> {
     /// The gradient with respect to `var` (a leaf or any intermediate node that needs one), or
     /// `None` when the seeds do not depend on it.
     ///
     /// # Panics
     /// If `var` is not a node of the tape these gradients came from.
     #[track_caller]
-    pub fn get(&self, var: Var) -> Option<&Matrix> {
+    pub fn get(&self, var: Var) -> Option<&Matrix<T>> {
         check_tape(self.tape, var);
         self.grads.get(var.0).and_then(Option::as_ref)
     }
@@ -222,7 +224,7 @@ impl Gradients {
     /// # Panics
     /// If `var` is not a node of the tape these gradients came from.
     #[track_caller]
-    pub fn get_or_zeros(&self, var: Var) -> Matrix {
+    pub fn get_or_zeros(&self, var: Var) -> Matrix<T> {
         match self.get(var) {
             Some(g) => g.clone(),
             None => {
@@ -234,21 +236,28 @@ impl Gradients {
 
     /// Bytes held by the gradient buffers.
     pub fn memory_bytes(&self) -> usize {
-        self.grads.iter().flatten().map(|g| g.len() * 8).sum()
+        self.grads
+            .iter()
+            .flatten()
+            .map(|g| g.len() * T::BYTES)
+            .sum()
     }
 }
 
-fn same_shape(t: &Tape, a: Var, b: Var, op: &str) {
+fn same_shape<T: Real>(t: &Tape<T>, a: Var, b: Var, op: &str) {
     let (sa, sb) = (t.values[a.0].shape(), t.values[b.0].shape());
     assert_eq!(sa, sb, "{op}: shapes {sa:?} and {sb:?} differ");
 }
 
 impl Tape {
-    /// An empty tape.
+    /// An empty `f64` tape (`Tape::<f32>::default()` for an `f32` one; `new` is `f64`-only so
+    /// that `Tape::new()` needs no annotation).
     pub fn new() -> Self {
         Self::default()
     }
+}
 
+impl<T: Real> Tape<T> {
     /// Number of nodes.
     pub fn len(&self) -> usize {
         self.ops.len()
@@ -262,7 +271,7 @@ impl Tape {
     /// Bytes held by node values (the tape's memory; gradients come on top, see
     /// [`Gradients::memory_bytes`]).
     pub fn memory_bytes(&self) -> usize {
-        self.values.iter().map(|v| v.len() * 8).sum()
+        self.values.iter().map(|v| v.len() * T::BYTES).sum()
     }
 
     /// The value of a node.
@@ -270,7 +279,7 @@ impl Tape {
     /// # Panics
     /// If `v` is not a node of this tape.
     #[track_caller]
-    pub fn value(&self, v: Var) -> &Matrix {
+    pub fn value(&self, v: Var) -> &Matrix<T> {
         check_tape(self.id, v);
         &self.values[v.0]
     }
@@ -289,7 +298,7 @@ impl Tape {
     /// so a `Var` of another tape is caught here before its result can be used (and earlier
     /// by an index out of range when that tape is longer).
     #[track_caller]
-    fn push(&mut self, op: Op, value: Matrix, parents: &[Var]) -> Var {
+    fn push(&mut self, op: Op<T>, value: Matrix<T>, parents: &[Var]) -> Var {
         for &p in parents {
             check_tape(self.id, p);
         }
@@ -297,7 +306,7 @@ impl Tape {
         self.push_flag(op, value, needs)
     }
 
-    fn push_flag(&mut self, op: Op, value: Matrix, needs: bool) -> Var {
+    fn push_flag(&mut self, op: Op<T>, value: Matrix<T>, needs: bool) -> Var {
         self.ops.push(op);
         self.values.push(value);
         self.needs_grad.push(needs);
@@ -305,12 +314,12 @@ impl Tape {
     }
 
     /// A constant input (no gradient).
-    pub fn constant(&mut self, m: Matrix) -> Var {
+    pub fn constant(&mut self, m: Matrix<T>) -> Var {
         self.push_flag(Op::Input, m, false)
     }
 
     /// A leaf whose gradient is wanted (a parameter, or an input x for ∂/∂x).
-    pub fn leaf(&mut self, m: Matrix) -> Var {
+    pub fn leaf(&mut self, m: Matrix<T>) -> Var {
         self.push_flag(Op::Input, m, true)
     }
 
@@ -319,14 +328,14 @@ impl Tape {
     /// # Panics
     /// If `loss` is not `1 × 1`.
     #[track_caller]
-    pub fn backward(&self, loss: Var) -> Gradients {
+    pub fn backward(&self, loss: Var) -> Gradients<T> {
         check_tape(self.id, loss);
         assert_eq!(
             self.values[loss.0].shape(),
             (1, 1),
             "backward: the loss must be 1×1 (use backward_seeded)"
         );
-        self.backward_seeded(&[(loss, Matrix::filled(1, 1, 1.0))])
+        self.backward_seeded(&[(loss, Matrix::filled(1, 1, T::ONE))])
     }
 
     /// Seeded reverse sweep (a vector–Jacobian product): the gradients of Σ ⟨seedᵢ, varᵢ⟩.
@@ -337,9 +346,9 @@ impl Tape {
     /// # Panics
     /// If a seed's shape differs from its node's.
     #[track_caller]
-    pub fn backward_seeded(&self, seeds: &[(Var, Matrix)]) -> Gradients {
+    pub fn backward_seeded(&self, seeds: &[(Var, Matrix<T>)]) -> Gradients<T> {
         let n = self.ops.len();
-        let mut grads: Vec<Option<Matrix>> = vec![None; n];
+        let mut grads: Vec<Option<Matrix<T>>> = vec![None; n];
         let mut top = 0;
         for (v, s) in seeds {
             check_tape(self.id, *v);
@@ -375,9 +384,9 @@ impl Tape {
     /// `Accum::Add`. `None` when `v` needs no gradient.
     fn slot_whole<'g>(
         &self,
-        grads: &'g mut [Option<Matrix>],
+        grads: &'g mut [Option<Matrix<T>>],
         v: Var,
-    ) -> Option<(&'g mut Matrix, Accum)> {
+    ) -> Option<(&'g mut Matrix<T>, Accum)> {
         if !self.needs_grad[v.0] {
             return None;
         }
@@ -392,7 +401,7 @@ impl Tape {
         slot.as_mut().map(|m| (m, accum))
     }
 
-    fn slot<'g>(&self, grads: &'g mut [Option<Matrix>], v: Var) -> Option<&'g mut Matrix> {
+    fn slot<'g>(&self, grads: &'g mut [Option<Matrix<T>>], v: Var) -> Option<&'g mut Matrix<T>> {
         if !self.needs_grad[v.0] {
             return None;
         }
@@ -402,7 +411,7 @@ impl Tape {
 
     /// The reverse step of node `i` (gradient `g`), by op family (each family's file holds
     /// its ops' forward and reverse steps side by side).
-    fn backprop_node(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    fn backprop_node(&self, i: usize, g: &Matrix<T>, grads: &mut [Option<Matrix<T>>]) {
         match &self.ops[i] {
             Op::Input => {}
             Op::MatMul(..) | Op::AddBias { .. } | Op::Linear { .. } => {
@@ -440,28 +449,28 @@ impl Tape {
 }
 
 /// `dst ← src` for a fresh slot (`Accum::Replace`), `dst += src` otherwise.
-fn add_or_copy(dst: &mut Matrix, accum: Accum, src: &Matrix) {
+fn add_or_copy<T: Real>(dst: &mut Matrix<T>, accum: Accum, src: &Matrix<T>) {
     match accum {
         Accum::Replace => dst.as_mut_slice().copy_from_slice(src.as_slice()),
         Accum::Add => add_into(dst, src),
     }
 }
 
-fn add_into(dst: &mut Matrix, src: &Matrix) {
+fn add_into<T: Real>(dst: &mut Matrix<T>, src: &Matrix<T>) {
     dst.as_mut_slice()
         .iter_mut()
         .zip(src.as_slice())
-        .for_each(|(x, y)| *x += y);
+        .for_each(|(x, y)| *x += *y);
 }
 
-fn axpy(dst: &mut Matrix, c: f64, src: &Matrix) {
+fn axpy<T: Real>(dst: &mut Matrix<T>, c: T, src: &Matrix<T>) {
     dst.as_mut_slice()
         .iter_mut()
         .zip(src.as_slice())
-        .for_each(|(x, y)| *x += c * y);
+        .for_each(|(x, y)| *x += c * *y);
 }
 
-fn zip3(dst: &mut Matrix, a: &Matrix, b: &Matrix, f: impl Fn(f64, f64) -> f64) {
+fn zip3<T: Real>(dst: &mut Matrix<T>, a: &Matrix<T>, b: &Matrix<T>, f: impl Fn(T, T) -> T) {
     dst.as_mut_slice()
         .iter_mut()
         .zip(a.as_slice())
@@ -469,6 +478,6 @@ fn zip3(dst: &mut Matrix, a: &Matrix, b: &Matrix, f: impl Fn(f64, f64) -> f64) {
         .for_each(|((x, y), z)| *x += f(*y, *z));
 }
 
-fn dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+fn dot<T: Real>(a: &[T], b: &[T]) -> T {
+    a.iter().zip(b).map(|(x, y)| *x * *y).sum()
 }

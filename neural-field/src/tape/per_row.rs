@@ -3,7 +3,7 @@
 
 use super::*;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     pub(super) fn small_dim(&self, a: Var, op: &str) -> usize {
         let c = self.values[a.0].cols();
         square_dim(c).unwrap_or_else(|| panic!("{op}: {c} columns are not d·d"))
@@ -141,7 +141,12 @@ impl Tape {
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_per_row(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_per_row(
+        &self,
+        i: usize,
+        g: &Matrix<T>,
+        grads: &mut [Option<Matrix<T>>],
+    ) {
         let val = &self.values;
         let out = &val[i];
         match &self.ops[i] {
@@ -164,7 +169,7 @@ impl Tape {
                         let (gr, ar) = (g.row(b), am.row(b));
                         let gxr = gx.row_mut(b);
                         for j in 0..d {
-                            gxr[j] += (0..d).map(|i| ar[i * d + j] * gr[i]).sum::<f64>();
+                            gxr[j] += (0..d).map(|i| ar[i * d + j] * gr[i]).sum::<T>();
                         }
                     }
                 }
@@ -199,7 +204,7 @@ impl Tape {
                 // Y = A⁻¹:  ḡ_A = −Yᵀ ḡ_Y Yᵀ.
                 if let Some(ga) = self.slot(grads, *a) {
                     let d = square_dim(out.cols()).unwrap_or(0);
-                    let mut tmp = vec![0.0; d * d];
+                    let mut tmp = vec![T::ZERO; d * d];
                     for r in 0..out.rows() {
                         let (y, gr) = (out.row(r), g.row(r));
                         // tmp = Yᵀ G
@@ -212,7 +217,7 @@ impl Tape {
                         for i in 0..d {
                             for j in 0..d {
                                 gar[i * d + j] -=
-                                    (0..d).map(|k| tmp[i * d + k] * y[j * d + k]).sum::<f64>();
+                                    (0..d).map(|k| tmp[i * d + k] * y[j * d + k]).sum::<T>();
                             }
                         }
                     }
@@ -221,13 +226,13 @@ impl Tape {
             Op::RowsTranspose(a) => {
                 if let Some(ga) = self.slot(grads, *a) {
                     let d = square_dim(g.cols()).unwrap_or(0);
-                    let mut t = vec![0.0; d * d];
+                    let mut t = vec![T::ZERO; d * d];
                     for r in 0..g.rows() {
                         transpose_into(g.row(r), d, &mut t);
                         ga.row_mut(r)
                             .iter_mut()
                             .zip(&t[..d * d])
-                            .for_each(|(x, y)| *x += y);
+                            .for_each(|(x, y)| *x += *y);
                     }
                 }
             }
@@ -237,7 +242,7 @@ impl Tape {
                 if let Some(ga) = self.slot(grads, *a) {
                     let am = &val[a.0];
                     let d = square_dim(am.cols()).unwrap_or(0);
-                    let mut m = vec![0.0; d * d];
+                    let mut m = vec![T::ZERO; d * d];
                     let mut lu = Lu::with_dim(d);
                     for r in 0..am.rows() {
                         lu.factor(am.row(r));
@@ -256,7 +261,7 @@ impl Tape {
                             ga.row_mut(r)
                                 .iter_mut()
                                 .zip(&m[..d * d])
-                                .for_each(|(x, c)| *x += gr * c);
+                                .for_each(|(x, c)| *x += gr * *c);
                         }
                     }
                 }
@@ -268,12 +273,12 @@ impl Tape {
 
 /// Factors each row of `a` (a d × d matrix) and writes `apply(lu, out_row)` into `out`'s row;
 /// a zero pivot or a non-finite result is [`TapeError::SingularMatrix`] naming `op` and the row.
-fn per_row_lu(
-    a: &Matrix,
+fn per_row_lu<T: Real>(
+    a: &Matrix<T>,
     d: usize,
-    out: &mut Matrix,
+    out: &mut Matrix<T>,
     op: &'static str,
-    apply: impl Fn(&Lu, &mut [f64]),
+    apply: impl Fn(&Lu<T>, &mut [T]),
 ) -> Result<(), TapeError> {
     let mut lu = Lu::with_dim(d);
     for r in 0..a.rows() {

@@ -2,10 +2,10 @@
 
 use super::*;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     /// Σ of all entries, as a `1 × 1` node.
     pub fn sum(&mut self, a: Var) -> Var {
-        let s: f64 = self.values[a.0].as_slice().iter().sum();
+        let s: T = self.values[a.0].as_slice().iter().sum();
         self.push(Op::Sum(a), Matrix::filled(1, 1, s), &[a])
     }
 
@@ -17,7 +17,7 @@ impl Tape {
     pub fn mean(&mut self, a: Var) -> Var {
         let am = &self.values[a.0];
         assert!(!am.is_empty(), "mean of an empty matrix");
-        let s: f64 = am.as_slice().iter().sum::<f64>() / am.len() as f64;
+        let s: T = am.as_slice().iter().sum::<T>() / T::from_f64(am.len() as f64);
         self.push(Op::Mean(a), Matrix::filled(1, 1, s), &[a])
     }
 
@@ -37,9 +37,9 @@ impl Tape {
     pub fn row_mean(&mut self, a: Var) -> Var {
         let am = &self.values[a.0];
         assert!(am.cols() > 0, "row_mean: no columns");
-        let n = am.cols() as f64;
+        let n = T::from_f64(am.cols() as f64);
         let data = (0..am.rows())
-            .map(|r| am.row(r).iter().sum::<f64>() / n)
+            .map(|r| am.row(r).iter().sum::<T>() / n)
             .collect();
         let v = Matrix::from_vec(am.rows(), 1, data);
         self.push(Op::RowMean(a), v, &[a])
@@ -51,8 +51,8 @@ impl Tape {
     /// # Panics
     /// If `a` has no columns or `eps <= 0`.
     #[track_caller]
-    pub fn layer_norm(&mut self, a: Var, eps: f64) -> Var {
-        assert!(eps > 0.0, "layer_norm: eps must be positive");
+    pub fn layer_norm(&mut self, a: Var, eps: T) -> Var {
+        assert!(eps > T::ZERO, "layer_norm: eps must be positive");
         let am = &self.values[a.0];
         assert!(am.cols() > 0, "layer_norm: no columns");
         let mut v = am.clone();
@@ -65,7 +65,7 @@ impl Tape {
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_reduce(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_reduce(&self, i: usize, g: &Matrix<T>, grads: &mut [Option<Matrix<T>>]) {
         let val = &self.values;
         let out = &val[i];
         match &self.ops[i] {
@@ -73,7 +73,7 @@ impl Tape {
                 if let Some(ga) = self.slot(grads, *a) {
                     let mut s = g.as_slice()[0];
                     if matches!(self.ops[i], Op::Mean(_)) {
-                        s /= ga.len() as f64;
+                        s /= T::from_f64(ga.len() as f64);
                     }
                     ga.as_mut_slice().iter_mut().for_each(|x| *x += s);
                 }
@@ -81,9 +81,9 @@ impl Tape {
             Op::RowSum(a) | Op::RowMean(a) => {
                 if let Some(ga) = self.slot(grads, *a) {
                     let n = if matches!(self.ops[i], Op::RowMean(_)) {
-                        ga.cols() as f64
+                        T::from_f64(ga.cols() as f64)
                     } else {
-                        1.0
+                        T::ONE
                     };
                     for r in 0..ga.rows() {
                         let s = g.as_slice()[r] / n;
@@ -94,17 +94,17 @@ impl Tape {
             Op::LayerNorm { a, eps } => {
                 if let Some(ga) = self.slot(grads, *a) {
                     // y = (x − μ) r,  ∂/∂x: r (g − mean(g) − y · mean(g ⊙ y)).
-                    let n = out.cols() as f64;
+                    let n = T::from_f64(out.cols() as f64);
                     for r in 0..out.rows() {
                         let (_, inv) = row_stats(val[a.0].row(r), *eps);
                         let (y, gr) = (out.row(r), g.row(r));
-                        let mg = gr.iter().sum::<f64>() / n;
+                        let mg = gr.iter().sum::<T>() / n;
                         let mgy = dot(gr, y) / n;
                         ga.row_mut(r)
                             .iter_mut()
                             .zip(gr)
                             .zip(y)
-                            .for_each(|((x, gg), yy)| *x += inv * (gg - mg - yy * mgy));
+                            .for_each(|((x, gg), yy)| *x += inv * (*gg - mg - *yy * mgy));
                     }
                 }
             }
@@ -114,9 +114,9 @@ impl Tape {
 }
 
 /// (mean, 1/√(biased variance + ε)) of a row.
-fn row_stats(row: &[f64], eps: f64) -> (f64, f64) {
-    let n = row.len() as f64;
-    let mu = row.iter().sum::<f64>() / n;
-    let var = row.iter().map(|x| (x - mu) * (x - mu)).sum::<f64>() / n;
-    (mu, 1.0 / (var + eps).sqrt())
+fn row_stats<T: Real>(row: &[T], eps: T) -> (T, T) {
+    let n = T::from_f64(row.len() as f64);
+    let mu = row.iter().sum::<T>() / n;
+    let var = row.iter().map(|x| (*x - mu) * (*x - mu)).sum::<T>() / n;
+    (mu, T::ONE / (var + eps).sqrt())
 }

@@ -2,7 +2,7 @@
 
 use super::*;
 
-impl Tape {
+impl<T: Real> Tape<T> {
     /// Columns `start..start + len` of `a`.
     ///
     /// # Panics
@@ -86,7 +86,7 @@ impl Tape {
 
     /// The reverse step of this family's ops: adds node `i`'s contributions to the
     /// gradients of its inputs, given its gradient `g`.
-    pub(super) fn backprop_shape(&self, i: usize, g: &Matrix, grads: &mut [Option<Matrix>]) {
+    pub(super) fn backprop_shape(&self, i: usize, g: &Matrix<T>, grads: &mut [Option<Matrix<T>>]) {
         let val = &self.values;
         match &self.ops[i] {
             Op::SliceCols { a, start } => {
@@ -96,7 +96,7 @@ impl Tape {
                         ga.row_mut(r)[*start..*start + len]
                             .iter_mut()
                             .zip(g.row(r))
-                            .for_each(|(x, y)| *x += y);
+                            .for_each(|(x, y)| *x += *y);
                     }
                 }
             }
@@ -106,7 +106,7 @@ impl Tape {
                     ga.as_mut_slice()[start * c..start * c + g.len()]
                         .iter_mut()
                         .zip(g.as_slice())
-                        .for_each(|(x, y)| *x += y);
+                        .for_each(|(x, y)| *x += *y);
                 }
             }
             Op::StackCols(parts) => {
@@ -118,7 +118,7 @@ impl Tape {
                             gp.row_mut(r)
                                 .iter_mut()
                                 .zip(&g.row(r)[off..off + w])
-                                .for_each(|(x, y)| *x += y);
+                                .for_each(|(x, y)| *x += *y);
                         }
                     }
                     off += w;
@@ -132,7 +132,7 @@ impl Tape {
                         gp.as_mut_slice()
                             .iter_mut()
                             .zip(&g.as_slice()[off..off + len])
-                            .for_each(|(x, y)| *x += y);
+                            .for_each(|(x, y)| *x += *y);
                     }
                     off += len;
                 }
