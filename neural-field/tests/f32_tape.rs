@@ -1,5 +1,7 @@
 //! The f32 tape: an MLP 3 × 64 tanh field with 2 tangents, its parameter gradient against
-//! finite differences in f32 and against the f64 tape on the same inputs.
+//! finite differences in f32 and against the f64 tape on the same inputs. (Measured: 8e-8
+//! and 2e-7 of the largest gradient entry from f64 for tanh and softplus, 7e-6 from the
+//! differences; the bounds leave 15–50× room.)
 
 use crate::common::{random_matrix, rng};
 use neural_field::{Activation, Matrix, Network, NetworkSpec, Real, Tape, Var};
@@ -82,11 +84,11 @@ fn f32_tape_gradient_matches_the_f64_tape() {
             .fold(0.0, f64::max)
             / scale;
         assert!(
-            worst <= 1e-4,
+            worst <= 1e-5,
             "{act}: f32 vs f64 gradient, relative {worst:e}"
         );
         let lrel = (l64 - l32).abs() / l64.abs().max(1.0);
-        assert!(lrel <= 1e-5, "{act}: loss {l32} (f32) vs {l64} (f64)");
+        assert!(lrel <= 1e-6, "{act}: loss {l32} (f32) vs {l64} (f64)");
     }
 }
 
@@ -113,7 +115,7 @@ fn f32_tape_gradient_matches_f32_finite_differences() {
         worst = worst.max((fd - g[i]).abs() / scale);
     }
     assert!(
-        worst <= 2e-3,
+        worst <= 1e-4,
         "f32 gradient vs finite differences, relative {worst:e}"
     );
 }
