@@ -36,6 +36,14 @@ pub enum DsError {
         /// Where.
         what: &'static str,
     },
+    /// A part of the system that training in `precision` does not support.
+    #[error("{what} is not supported in {precision} training (train in f64)")]
+    Unsupported {
+        /// What is not supported.
+        what: &'static str,
+        /// The precision asked for.
+        precision: crate::train::Precision,
+    },
     /// A configuration value is out of range or inconsistent.
     #[error("invalid configuration: {0}")]
     InvalidConfig(String),

@@ -31,12 +31,13 @@ pub use rollout::{Rollout, RolloutConfig, TimeStepper};
 pub use speed::speed_network;
 pub use stability::{PathCheck, PathOutcome, check_paths, error_chain};
 pub use train::{
-    LrSchedule, Minibatch, Monitor, Progress, Session, TerminationReason, TrainConfig, TrainReport,
-    loss, loss_and_gradient, loss_and_gradient_sharded, rollout_area, rollout_error,
-    rollout_error_and_area, train,
+    LrSchedule, Minibatch, Monitor, Precision, Progress, Session, TerminationReason, TrainConfig,
+    TrainReport, loss, loss_and_gradient, loss_and_gradient_sharded, loss_and_gradient_sharded_in,
+    rollout_area, rollout_error, rollout_error_and_area, train,
 };
 pub use trajectory::{
     TrajectoryLoss, solution_error, trajectory_loss, trajectory_loss_and_gradient,
+    trajectory_loss_and_gradient_in,
 };
 
 /// Re-exported for the array APIs.

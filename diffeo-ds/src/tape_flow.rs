@@ -13,31 +13,31 @@
 use std::cell::RefCell;
 use std::rc::Rc;
 
-use neural_field::{Matrix, NetParams, Network, Tape, Var};
+use neural_field::{Matrix, NetParams, Network, Real, Tape, Var};
 use ode_solvers::{State, Tableau, rk_step};
 
 use crate::integration::Direction;
 use crate::{DsError, Flow, Integration};
 
-/// A batch state on a shared tape: `parts = [z, w₁, …, w_k]`, each B × d.
+/// A batch state on a shared tape of scalar `T`: `parts = [z, w₁, …, w_k]`, each B × d.
 #[derive(Clone)]
-pub(crate) struct TapeState {
-    pub(crate) tape: Rc<RefCell<Tape>>,
+pub(crate) struct TapeState<T: Real = f64> {
+    pub(crate) tape: Rc<RefCell<Tape<T>>>,
     pub(crate) parts: Vec<Var>,
 }
 
-impl State for TapeState {
+impl<T: Real> State for TapeState<T> {
     /// One `lincomb` node per part, `partᵢ + Σ c·xᵢ`, which becomes the part (no node for an
-    /// empty term list).
+    /// empty term list); the solver's f64 coefficients are rounded to `T`.
     fn add_scaled_assign(&mut self, terms: &[(f64, &Self)]) {
         if terms.is_empty() {
             return;
         }
         let mut tape = self.tape.borrow_mut();
-        let mut ti: Vec<(f64, Var)> = Vec::with_capacity(terms.len());
+        let mut ti: Vec<(T, Var)> = Vec::with_capacity(terms.len());
         for (i, part) in self.parts.iter_mut().enumerate() {
             ti.clear();
-            ti.extend(terms.iter().map(|(c, s)| (*c, s.parts[i])));
+            ti.extend(terms.iter().map(|(c, s)| (T::from_f64(*c), s.parts[i])));
             *part = tape.lincomb(Some(*part), &ti);
         }
     }
@@ -57,21 +57,21 @@ impl State for TapeState {
 }
 
 /// The right-hand side on the tape: (z, w) ↦ (v(t, z), Dv(t, z)·wᵢ), with
-/// v(t, z) = N(z, t) − N(pin, t) for a pinned flow.
-pub(crate) fn tape_rhs<'a>(
+/// v(t, z) = N(z, t) − N(pin, t) for a pinned flow (the pin rounded to `T`).
+pub(crate) fn tape_rhs<'a, T: Real>(
     net: &'a Network,
     pin: Option<&'a [f64]>,
     params: &'a NetParams,
-) -> impl FnMut(f64, &TapeState) -> TapeState + 'a {
+) -> impl FnMut(f64, &TapeState<T>) -> TapeState<T> + 'a {
     move |t, s| {
         let (v, dv) = {
             let mut tape = s.tape.borrow_mut();
             let (mut v, dv) = net.forward_tape(&mut tape, params, s.parts[0], t, &s.parts[1..]);
             if let Some(p) = pin {
                 let rows = tape.value(v).rows();
-                let p = tape.constant(Matrix::from_slice(1, p.len(), p));
+                let p = tape.constant(to_real(1, p.len(), p));
                 let (np, _) = net.forward_tape(&mut tape, params, p, t, &[]);
-                let neg = tape.scale(np, -1.0);
+                let neg = tape.scale(np, -T::ONE);
                 v = tape.add_bias_rows(v, neg, 0..rows);
             }
             (v, dv)
@@ -121,24 +121,29 @@ impl<'a> Segment<'a> {
     }
 }
 
+/// A `rows × cols` matrix of `T` from f64 values (each rounded to `T`; a copy for f64).
+pub(crate) fn to_real<T: Real>(rows: usize, cols: usize, values: &[f64]) -> Matrix<T> {
+    Matrix::from_vec(rows, cols, values.iter().map(|&x| T::from_f64(x)).collect())
+}
+
 /// One recorded step: its tape, input leaves, output state and parameter handles.
-struct StepTape {
-    tape: Rc<RefCell<Tape>>,
+struct StepTape<T: Real> {
+    tape: Rc<RefCell<Tape<T>>>,
     inputs: Vec<Var>,
-    out: TapeState,
+    out: TapeState<T>,
     params: NetParams,
 }
 
 /// The states at every step boundary of a segment, and the step tapes when they fit the
 /// memory budget (otherwise each step is recomputed during the reverse sweep).
-pub(crate) struct Checkpoints {
-    states: Vec<Vec<Matrix>>,
-    tapes: Vec<StepTape>,
+pub(crate) struct Checkpoints<T: Real> {
+    states: Vec<Vec<Matrix<T>>>,
+    tapes: Vec<StepTape<T>>,
 }
 
-impl Checkpoints {
+impl<T: Real> Checkpoints<T> {
     /// The state after the last step.
-    pub(crate) fn last(&self) -> &[Matrix] {
+    pub(crate) fn last(&self) -> &[Matrix<T>] {
         self.states
             .last()
             .expect("a segment records at least its start")
@@ -147,8 +152,8 @@ impl Checkpoints {
 
 impl Segment<'_> {
     /// One step from `start` values on a fresh tape, with the inputs as gradient leaves.
-    fn step_on_tape(&self, start: &[Matrix], t: f64, h: f64) -> StepTape {
-        let tape = Rc::new(RefCell::new(Tape::new()));
+    fn step_on_tape<T: Real>(&self, start: &[Matrix<T>], t: f64, h: f64) -> StepTape<T> {
+        let tape = Rc::new(RefCell::new(Tape::<T>::default()));
         let (inputs, params) = {
             let mut tp = tape.borrow_mut();
             let inputs: Vec<Var> = start.iter().map(|m| tp.leaf(m.clone())).collect();
@@ -176,7 +181,11 @@ impl Segment<'_> {
     /// Runs the solve from `start`, recording the states at every step boundary. The step
     /// tapes are kept for the reverse sweep while all of them fit in `budget_bytes`;
     /// otherwise they are dropped and [`Segment::backprop`] recomputes one step at a time.
-    pub(crate) fn run(&self, start: Vec<Matrix>, budget_bytes: usize) -> Checkpoints {
+    pub(crate) fn run<T: Real>(
+        &self,
+        start: Vec<Matrix<T>>,
+        budget_bytes: usize,
+    ) -> Checkpoints<T> {
         let mut states = Vec::with_capacity(self.steps + 1);
         let mut tapes = Vec::new();
         states.push(start);
@@ -205,12 +214,13 @@ impl Segment<'_> {
     /// Reverse sweep through the steps: given the checkpoints of [`Segment::run`] and the
     /// adjoint of the final state, returns the adjoint of the start state and adds the
     /// parameter gradient into `grad`.
-    pub(crate) fn backprop(
+    /// The gradient comes off the tape in `T` and is accumulated in f64.
+    pub(crate) fn backprop<T: Real>(
         &self,
-        checkpoints: &Checkpoints,
-        mut adjoint: Vec<Matrix>,
+        checkpoints: &Checkpoints<T>,
+        mut adjoint: Vec<Matrix<T>>,
         grad: &mut [f64],
-    ) -> Vec<Matrix> {
+    ) -> Vec<Matrix<T>> {
         let steps: Vec<(f64, f64)> = self.dir.grid(self.steps).steps().collect();
         for (n, &(t, h)) in steps.iter().enumerate().rev() {
             let recomputed;
@@ -222,7 +232,8 @@ impl Segment<'_> {
                 }
             };
             let tape = step.tape.borrow();
-            let seeds: Vec<(Var, Matrix)> = step.out.parts.iter().copied().zip(adjoint).collect();
+            let seeds: Vec<(Var, Matrix<T>)> =
+                step.out.parts.iter().copied().zip(adjoint).collect();
             let g = tape.backward_seeded(&seeds);
             step.params.accumulate_gradient(&g, grad);
             adjoint = step.inputs.iter().map(|&v| g.get_or_zeros(v)).collect();

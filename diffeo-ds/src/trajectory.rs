@@ -21,13 +21,14 @@
 //! stability guarantee, is unchanged: this only changes what the parameters are fitted to.
 
 use lasa_data::{DemoSpan, TrainingData};
-use neural_field::Matrix;
+use neural_field::{Matrix, Real};
 use serde::{Deserialize, Serialize};
 
 use crate::DsError;
 use crate::ds::DiffeoDs;
 use crate::integration::Direction;
-use crate::tape_flow::{Segment, fixed_scheme};
+use crate::tape_flow::{Segment, fixed_scheme, to_real};
+use crate::train::Precision;
 
 /// The trajectory term of [`crate::TrainConfig`]: `weight` × L_traj is added to the velocity
 /// loss, with `points_per_demo` times drawn per demonstration and step (stratified, like the
@@ -247,6 +248,24 @@ pub fn trajectory_loss_and_gradient(
     path_weight: f64,
     tape_budget: usize,
 ) -> Result<(f64, Vec<f64>), DsError> {
+    trajectory_loss_and_gradient_in::<f64>(ds, data, rows, window, path_weight, tape_budget)
+}
+
+/// [`trajectory_loss_and_gradient`] with the solves on a tape of scalar `T` (the loss, its
+/// adjoints and the gradient in f64); `f64` is [`trajectory_loss_and_gradient`] itself.
+///
+/// # Errors
+/// As [`trajectory_loss_and_gradient`]; [`DsError::Unsupported`] for a learned speed in
+/// `f32`.
+pub fn trajectory_loss_and_gradient_in<T: Real>(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    rows: &[usize],
+    window: usize,
+    path_weight: f64,
+    tape_budget: usize,
+) -> Result<(f64, Vec<f64>), DsError> {
+    Precision::of::<T>().check_system(ds)?;
     let d = ds.dim();
     let gain = diagonal_gain(ds, data, window)?;
     let samples = row_times(data, rows)?;
@@ -264,8 +283,8 @@ pub fn trajectory_loss_and_gradient(
     let mut stacked = data.starts(data.demos());
     stacked.extend_from_slice(ds.target());
     let back = segment(Direction::Backward);
-    let back_points = back.run(vec![Matrix::from_vec(n_demos + 1, d, stacked)], tape_budget);
-    let latent_starts = &back_points.last()[0];
+    let back_points = back.run(vec![to_real::<T>(n_demos + 1, d, &stacked)], tape_budget);
+    let latent_starts: Matrix = back_points.last()[0].cast();
     let y_star = latent_starts.row(n_demos).to_vec();
 
     // 2. The latent solution at each sampled time: y = y* + e^{−K τ} (y₀ − y*).
@@ -283,12 +302,12 @@ pub fn trajectory_loss_and_gradient(
 
     // 3. Forward solve: the predicted positions φ_1(y).
     let fwd = segment(Direction::Forward);
-    let fwd_points = fwd.run(vec![latent], tape_budget);
-    let predicted = &fwd_points.last()[0];
+    let fwd_points = fwd.run(vec![latent.cast::<T>()], tape_budget);
+    let predicted: Matrix = fwd_points.last()[0].cast();
 
     // The loss and its adjoint Σ_parts w · 2 (x̂ − x) / P, x each part's matched sample.
     let mut value = 0.0;
-    let mut adj = Matrix::zeros(p, d);
+    let mut adj: Matrix = Matrix::zeros(p, d);
     for (w, win) in parts(window, path_weight) {
         let mut sq = 0.0;
         for (j, &(n, r, _)) in samples.iter().enumerate() {
@@ -309,17 +328,17 @@ pub fn trajectory_loss_and_gradient(
 
     let mut grad = vec![0.0; ds.flow().field().num_params()];
     // 4. Back through the forward solve, then through y = y* + e (y₀ − y*).
-    let adj_latent = fwd.backprop(&fwd_points, vec![adj], &mut grad);
-    let mut adj_starts = Matrix::zeros(n_demos + 1, d);
+    let adj_latent: Matrix = fwd.backprop(&fwd_points, vec![adj.cast::<T>()], &mut grad)[0].cast();
+    let mut adj_starts: Matrix = Matrix::zeros(n_demos + 1, d);
     for (j, &(n, _, _)) in samples.iter().enumerate() {
         for i in 0..d {
-            let (a, e) = (adj_latent[0].get(j, i), decay[j * d + i]);
+            let (a, e) = (adj_latent.get(j, i), decay[j * d + i]);
             adj_starts.set(n, i, adj_starts.get(n, i) + e * a);
             adj_starts.set(n_demos, i, adj_starts.get(n_demos, i) + (1.0 - e) * a);
         }
     }
     // 5. Back through the backward solve (starts and target together).
-    back.backprop(&back_points, vec![adj_starts], &mut grad);
+    back.backprop(&back_points, vec![adj_starts.cast::<T>()], &mut grad);
     if !grad.iter().all(|g| g.is_finite()) {
         return Err(DsError::NonFinite {
             what: "trajectory gradient",

@@ -9,6 +9,7 @@ mod gradient;
 mod invertibility;
 mod jacobian;
 mod model_file;
+mod precision;
 mod speed;
 mod training;
 mod trajectory;

@@ -254,7 +254,7 @@ fn an_unknown_key_is_an_error_naming_the_valid_keys() {
 }
 
 /// Every flag with a value other than the default, with the flags some need beside them.
-const FLAG_VALUES: [&[(&str, &str)]; 31] = [
+const FLAG_VALUES: [&[(&str, &str)]; 32] = [
     &[("iters", "7")],
     &[("lr", "0.01")],
     &[("layers", "2")],
@@ -286,6 +286,7 @@ const FLAG_VALUES: [&[(&str, &str)]; 31] = [
     &[("select-after", "5")],
     &[("speed-layers", "1"), ("trajectory-weight", "0")],
     &[("speed-width", "16")],
+    &[("precision", "f32")],
 ];
 
 /// A flag, the key in a sectioned file, the flat name in an old file's style, the Python

@@ -6,7 +6,60 @@ use neural_field::trainer::{Every, Rollback, TrainerConfig, WeightDecay};
 use serde::{Deserialize, Serialize};
 
 use crate::DsError;
+use crate::ds::DiffeoDs;
 use crate::trajectory::TrajectoryLoss;
+
+/// The scalar type of the training tape: the solves of the loss and its gradient run in it,
+/// while the master parameters, Adam, evaluation and the saved model stay f64.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    /// f64 throughout (the default).
+    #[default]
+    F64,
+    /// The tape in f32: the parameters rounded to f32 on it, the gradient accumulated in f64.
+    F32,
+}
+
+impl Precision {
+    /// The precision of the scalar type `T`.
+    pub fn of<T: neural_field::Real>() -> Self {
+        if std::any::TypeId::of::<T>() == std::any::TypeId::of::<f32>() {
+            Self::F32
+        } else {
+            Self::F64
+        }
+    }
+
+    /// Its name, `f64` or `f32`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::F64 => "f64",
+            Self::F32 => "f32",
+        }
+    }
+
+    /// Checks that `ds` can train in this precision.
+    ///
+    /// # Errors
+    /// [`DsError::Unsupported`] for a learned speed in f32 (its network runs on an f64 tape
+    /// only).
+    pub fn check_system(self, ds: &DiffeoDs) -> Result<(), DsError> {
+        if self == Self::F32 && ds.speed_network().is_some() {
+            return Err(DsError::Unsupported {
+                what: "a learned speed",
+                precision: self,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl std::fmt::Display for Precision {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
 
 /// Which pairs each Adam step sees.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -91,6 +144,8 @@ pub struct TrainConfig {
     /// training keeps, the moving average θ̄ ← β θ̄ + (1 − β) θ (see
     /// `neural_field::trainer::TrainerConfig::average`).
     pub average: Option<f64>,
+    /// The scalar type of the loss and gradient's tape (missing in a file: f64).
+    pub precision: Precision,
 }
 
 impl Default for TrainConfig {
@@ -115,6 +170,7 @@ impl Default for TrainConfig {
             threads: 2,
             trajectory: None,
             average: None,
+            precision: Precision::F64,
         }
     }
 }

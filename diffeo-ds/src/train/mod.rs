@@ -32,9 +32,11 @@ use std::ops::ControlFlow;
 mod config;
 mod objective;
 
-pub use config::{Minibatch, Monitor, TrainConfig};
+pub use config::{Minibatch, Monitor, Precision, TrainConfig};
 use objective::{check_dim, objective};
-pub use objective::{loss, loss_and_gradient, loss_and_gradient_sharded};
+pub use objective::{
+    loss, loss_and_gradient, loss_and_gradient_sharded, loss_and_gradient_sharded_in,
+};
 
 /// The mean over `data`'s demonstrations of the index-aligned squared error of an explicit
 /// Euler rollout from the demonstration's start (its dt, its length) against it: the LASA
@@ -174,6 +176,7 @@ impl<'a, D: BorrowMut<DiffeoDs>> Session<'a, D> {
     ) -> Result<Self, DsError> {
         config.validate()?;
         let system = ds.borrow_mut();
+        config.precision.check_system(system)?;
         check_dim(system, data)?;
         if let Some(v) = validation {
             check_dim(system, v)?;

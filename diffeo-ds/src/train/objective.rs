@@ -2,7 +2,7 @@
 //! through both solves, sharded over threads, plus the optional trajectory term.
 
 use lasa_data::TrainingData;
-use neural_field::{Matrix, Workspace};
+use neural_field::{Matrix, Real, Workspace};
 use ode_solvers::Tableau;
 use rayon::prelude::*;
 
@@ -11,10 +11,10 @@ use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
 use crate::integration::Direction;
 use crate::speed::{speed_gradient, speeds_into};
-use crate::tape_flow::{Segment, fixed_scheme};
-use crate::trajectory::trajectory_loss_and_gradient;
+use crate::tape_flow::{Segment, fixed_scheme, to_real};
+use crate::trajectory::trajectory_loss_and_gradient_in;
 
-use super::config::TrainConfig;
+use super::config::{Precision, TrainConfig};
 
 /// The training loss (1/M) Σₖ ‖f(xₖ) − ẋₖ‖² evaluated on the f64 path with `mode`.
 ///
@@ -79,6 +79,23 @@ pub fn loss_and_gradient_sharded(
     velocities: &[f64],
     shards: usize,
 ) -> Result<(f64, Vec<f64>), DsError> {
+    loss_and_gradient_sharded_in::<f64>(ds, positions, velocities, shards)
+}
+
+/// [`loss_and_gradient_sharded`] with the solves on a tape of scalar `T` (the parameters
+/// rounded to `T`; the loss, its adjoints and the returned gradient in f64). `f64` is
+/// [`loss_and_gradient_sharded`] itself, bit for bit.
+///
+/// # Errors
+/// As [`loss_and_gradient`]; [`DsError::Unsupported`] for a learned speed in `f32` (its
+/// network is not on the f32 tape).
+pub fn loss_and_gradient_sharded_in<T: Real>(
+    ds: &DiffeoDs,
+    positions: &[f64],
+    velocities: &[f64],
+    shards: usize,
+) -> Result<(f64, Vec<f64>), DsError> {
+    Precision::of::<T>().check_system(ds)?;
     let d = ds.dim();
     check_batch(positions, d)?;
     if velocities.len() != positions.len() {
@@ -98,7 +115,7 @@ pub fn loss_and_gradient_sharded(
         .map(|i| (i * m / shards, (i + 1) * m / shards))
         .collect();
     let run = |&(a, b): &(usize, usize)| {
-        shard_loss_and_gradient(
+        shard_loss_and_gradient::<T>(
             ds,
             &tableau,
             steps,
@@ -139,8 +156,10 @@ pub fn loss_and_gradient_sharded(
     Ok((value, grad))
 }
 
-/// One shard's share of the loss, (1/M) Σ_{k ∈ shard} ‖f(xₖ) − ẋₖ‖², and of its gradient.
-fn shard_loss_and_gradient(
+/// One shard's share of the loss, (1/M) Σ_{k ∈ shard} ‖f(xₖ) − ẋₖ‖², and of its gradient:
+/// the solves on a tape of `T`, the O(M d) glue between them (tangent start, loss, adjoints)
+/// in f64.
+fn shard_loss_and_gradient<T: Real>(
     ds: &DiffeoDs,
     tableau: &Tableau,
     steps: usize,
@@ -158,8 +177,8 @@ fn shard_loss_and_gradient(
     let mut stacked = positions.to_vec();
     stacked.extend_from_slice(ds.target());
     let back = Segment::of(ds.flow(), tableau, steps, Direction::Backward);
-    let back_points = back.run(vec![Matrix::from_vec(m + 1, d, stacked)], tape_budget);
-    let latent = &back_points.last()[0];
+    let back_points = back.run(vec![to_real::<T>(m + 1, d, &stacked)], tape_budget);
+    let latent: Matrix = back_points.last()[0].cast();
     let y_star = latent.row(m).to_vec();
 
     // 2. Tangent start w₀ = f0(y) = −K (y − y*) row by row.
@@ -171,8 +190,8 @@ fn shard_loss_and_gradient(
 
     // 3. Forward solve of [z, w]: w₁ = J_1(y) f0(y) = f(x).
     let fwd = Segment::of(ds.flow(), tableau, steps, Direction::Forward);
-    let fwd_points = fwd.run(vec![ys, w0], tape_budget);
-    let w1 = &fwd_points.last()[1];
+    let fwd_points = fwd.run(vec![ys.cast::<T>(), w0.cast::<T>()], tape_budget);
+    let w1: Matrix = fwd_points.last()[1].cast();
 
     // f = s(x) w₁ (s ≡ 1 without a learned speed). The shard's loss, the adjoint of w₁,
     // 2 s (f − ẋ) / M, and that of each speed, 2 (f − ẋ)·w₁ / M.
@@ -204,8 +223,12 @@ fn shard_loss_and_gradient(
 
     let mut grad = vec![0.0; net.num_params()];
     // 4. Back through the forward solve.
-    let adj_start = fwd.backprop(&fwd_points, vec![Matrix::zeros(m, d), adj_f], &mut grad);
-    let (adj_z0, adj_w0) = (&adj_start[0], &adj_start[1]);
+    let adj_start = fwd.backprop(
+        &fwd_points,
+        vec![Matrix::zeros(m, d), adj_f.cast::<T>()],
+        &mut grad,
+    );
+    let (adj_z0, adj_w0): (Matrix, Matrix) = (adj_start[0].cast(), adj_start[1].cast());
 
     // 5. Through w₀ = −(y − y*) Kᵀ: ∂/∂y = −a_w K, ∂/∂y* = Σ_rows a_w K.
     let mut adj_latent = Matrix::zeros(m + 1, d);
@@ -218,7 +241,7 @@ fn shard_loss_and_gradient(
     }
 
     // 6. Back through the backward solve (shard and target together).
-    back.backprop(&back_points, vec![adj_latent], &mut grad);
+    back.backprop(&back_points, vec![adj_latent.cast::<T>()], &mut grad);
     // 7. The speed network's parameters come after the field's.
     if let Some(sigma) = ds.speed_network() {
         let xs = Matrix::from_slice(m, d, positions);
@@ -230,7 +253,7 @@ fn shard_loss_and_gradient(
 /// One step's objective: the velocity loss on (`xs`, `vs`), plus the weighted trajectory term
 /// at `trajectory_rows` when configured (computed beside the velocity shards on rayon's
 /// threads when `config.threads > 1`; the sum is in a fixed order, so the result does not
-/// depend on scheduling).
+/// depend on scheduling). Both terms run on the tape of `config.precision`.
 pub(super) fn objective(
     ds: &DiffeoDs,
     data: &TrainingData,
@@ -239,12 +262,27 @@ pub(super) fn objective(
     trajectory_rows: Option<&[usize]>,
     config: &TrainConfig,
 ) -> Result<(f64, Vec<f64>), DsError> {
-    let velocity = || loss_and_gradient_sharded(ds, xs, vs, config.threads);
+    match config.precision {
+        Precision::F64 => objective_in::<f64>(ds, data, xs, vs, trajectory_rows, config),
+        Precision::F32 => objective_in::<f32>(ds, data, xs, vs, trajectory_rows, config),
+    }
+}
+
+/// [`objective`] on a tape of `T`.
+fn objective_in<T: Real>(
+    ds: &DiffeoDs,
+    data: &TrainingData,
+    xs: &[f64],
+    vs: &[f64],
+    trajectory_rows: Option<&[usize]>,
+    config: &TrainConfig,
+) -> Result<(f64, Vec<f64>), DsError> {
+    let velocity = || loss_and_gradient_sharded_in::<T>(ds, xs, vs, config.threads);
     let (Some(rows), Some(term)) = (trajectory_rows, config.trajectory) else {
         return velocity();
     };
     let trajectory = || {
-        trajectory_loss_and_gradient(
+        trajectory_loss_and_gradient_in::<T>(
             ds,
             data,
             rows,

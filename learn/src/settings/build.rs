@@ -3,12 +3,13 @@
 use anyhow::{Context, Result};
 use diffeo_ds::neural_field::{Architecture, Init, Network, NetworkSpec};
 use diffeo_ds::{
-    DiffeoDs, Flow, Integration, LatentDynamics, LrSchedule, Minibatch, Monitor, TrainConfig,
-    TrajectoryLoss,
+    DiffeoDs, Flow, Integration, LatentDynamics, LrSchedule, Minibatch, Monitor, Precision,
+    TrainConfig, TrajectoryLoss,
 };
 
 use super::{
-    ArchitectureKind, MONITOR_POINTS_PER_DEMO, MonitorKind, Sampling, Schedule, TrainSettings,
+    ArchitectureKind, MONITOR_POINTS_PER_DEMO, MonitorKind, PrecisionKind, Sampling, Schedule,
+    TrainSettings,
 };
 
 impl TrainSettings {
@@ -127,6 +128,10 @@ impl TrainSettings {
                 path_weight: trajectory.path_weight,
             }),
             average: (o.average > 0.0).then_some(o.average),
+            precision: match o.precision {
+                PrecisionKind::F64 => Precision::F64,
+                PrecisionKind::F32 => Precision::F32,
+            },
             ..TrainConfig::default()
         }
     }

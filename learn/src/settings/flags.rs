@@ -11,7 +11,9 @@ use diffeo_ds::ode_solvers::Method;
 use serde_json::Value;
 
 use super::keys::{Origin, Overrides};
-use super::kinds::{ArchitectureKind, AttemptSelection, MonitorKind, Sampling, Schedule};
+use super::kinds::{
+    ArchitectureKind, AttemptSelection, MonitorKind, PrecisionKind, Sampling, Schedule,
+};
 use super::{TrainSettings, parse_seconds};
 use crate::names::{self, ByName, NameParser, Named};
 use anyhow::Result;
@@ -64,7 +66,7 @@ impl Flag {
 }
 
 /// The flags and the keys they set.
-pub const FLAGS: [Flag; 31] = [
+pub const FLAGS: [Flag; 32] = [
     flag("iters", "optimiser.iterations", "Number of Adam steps"),
     flag("lr", "optimiser.learning_rate", "Base learning rate")
         .parsed_by(real)
@@ -222,6 +224,13 @@ pub const FLAGS: [Flag; 31] = [
         "network.speed_width",
         "Units per hidden layer of the learned speed",
     ),
+    flag(
+        "precision",
+        "optimiser.precision",
+        "Scalar type of the loss and gradient's solves: f64 or f32 (the parameters, Adam and \
+         the model stay f64)",
+    )
+    .parsed_by(named::<PrecisionKind>),
 ];
 
 /// The id of `--set`.

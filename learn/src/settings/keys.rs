@@ -16,7 +16,7 @@ use super::TrainSettings;
 
 /// Every setting's key with the flat name that files saved before sections gave it, in the
 /// order of the saved file.
-pub const FLAT_NAMES: [(&str, &str); 35] = [
+pub const FLAT_NAMES: [(&str, &str); 36] = [
     ("seed", "seed"),
     ("threads", "threads"),
     ("network.architecture", "architecture"),
@@ -41,6 +41,7 @@ pub const FLAT_NAMES: [(&str, &str); 35] = [
     ("optimiser.weight_decay", "weight_decay"),
     ("optimiser.average", "average"),
     ("optimiser.budget_seconds", "budget_seconds"),
+    ("optimiser.precision", "precision"),
     ("trajectory.weight", "trajectory_weight"),
     ("trajectory.points_per_demo", "trajectory_points_per_demo"),
     ("trajectory.window", "trajectory_window"),

@@ -69,6 +69,20 @@ impl Named for MonitorKind {
     const KIND: &'static str = "monitor";
 }
 
+/// The scalar type of the training tape (`optimiser.precision`): `diffeo_ds::Precision`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PrecisionKind {
+    /// f64 throughout (the default).
+    F64,
+    /// The loss and gradient's solves in f32 (parameters, Adam, evaluation and the model stay
+    /// f64); not with a learned speed.
+    F32,
+}
+
+impl Named for PrecisionKind {
+    const KIND: &'static str = "precision";
+}
+
 /// How the attempts of a run are compared (`attempts.select_by`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum AttemptSelection {

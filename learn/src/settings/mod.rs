@@ -36,7 +36,9 @@ use serde::{Deserialize, Serialize};
 
 pub use flags::{FLAGS, Flag, TrainFlags};
 pub use keys::{FLAT_NAMES, Origin, Overrides, keys, resolve, sections as section_names};
-pub use kinds::{ArchitectureKind, AttemptSelection, MonitorKind, Sampling, Schedule};
+pub use kinds::{
+    ArchitectureKind, AttemptSelection, MonitorKind, PrecisionKind, Sampling, Schedule,
+};
 pub use sections::{
     AttemptSettings, DEFAULT_SPEED_WIDTH, DataSettings, MonitorSettings, NetworkSettings,
     OptimiserSettings, SystemSettings, TrajectorySettings,
@@ -169,6 +171,13 @@ impl TrainSettings {
                 "a learned speed (network.speed_layers = {}) needs trajectory.weight = 0 or a \
                  trajectory.window spanning the demonstrations: with a speed the trajectory \
                  term's closed form holds for the path only, not its timing",
+                self.network.speed_layers
+            );
+        }
+        if self.network.speed_layers > 0 && self.optimiser.precision == PrecisionKind::F32 {
+            bail!(
+                "a learned speed (network.speed_layers = {}) is not supported with \
+                 optimiser.precision = f32 (--precision f32): train it in f64",
                 self.network.speed_layers
             );
         }

@@ -7,7 +7,9 @@ use diffeo_ds::neural_field::Activation;
 use diffeo_ds::ode_solvers::Method;
 use serde::{Deserialize, Serialize};
 
-use super::kinds::{ArchitectureKind, AttemptSelection, MonitorKind, Sampling, Schedule};
+use super::kinds::{
+    ArchitectureKind, AttemptSelection, MonitorKind, PrecisionKind, Sampling, Schedule,
+};
 use crate::names;
 
 /// Units per hidden layer of the speed MLP by default.
@@ -174,6 +176,11 @@ pub struct OptimiserSettings {
     pub average: f64,
     /// Wall-clock budget of the training in seconds (0 = none: `iterations` decides).
     pub budget_seconds: f64,
+    /// Scalar type of the loss and gradient's solves: `f64` or `f32` (half the memory
+    /// traffic; the parameters, Adam, evaluation and the saved model stay f64; not with a
+    /// learned speed).
+    #[serde(with = "names::by_name")]
+    pub precision: PrecisionKind,
 }
 
 impl Default for OptimiserSettings {
@@ -187,6 +194,7 @@ impl Default for OptimiserSettings {
             weight_decay: 0.0,
             average: 0.0,
             budget_seconds: 0.0,
+            precision: PrecisionKind::F64,
         }
     }
 }
