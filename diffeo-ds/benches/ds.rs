@@ -10,7 +10,8 @@ use diffeo_ds::neural_field::{Activation, Architecture, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{
     DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, TrainingData,
-    loss_and_gradient_sharded, rollout_error, solution_error, trajectory_loss_and_gradient,
+    loss_and_gradient_sharded, loss_and_gradient_sharded_in, rollout_error, solution_error,
+    trajectory_loss_and_gradient, trajectory_loss_and_gradient_in,
 };
 
 const RK4_10: Integration = Integration::Fixed {
@@ -98,6 +99,12 @@ fn training_step(c: &mut Criterion) {
         group.bench_function(format!("{threads} thread(s)"), |b| {
             b.iter(|| loss_and_gradient_sharded(&ds, black_box(&xs), &vs, threads).unwrap())
         });
+        // The twin on the f32 tape (`--precision f32`).
+        group.bench_function(format!("{threads} thread(s), f32"), |b| {
+            b.iter(|| {
+                loss_and_gradient_sharded_in::<f32>(&ds, black_box(&xs), &vs, threads).unwrap()
+            })
+        });
     }
     group.finish();
     let pinned = pinned_model();
@@ -151,7 +158,8 @@ fn demos() -> TrainingData {
 }
 
 /// One Adam step's loss and gradient, velocity term and trajectory term, on one thread: at the
-/// defaults (10 pairs and 10 times per demonstration) and at the former 20.
+/// defaults (10 pairs and 10 times per demonstration) and at the former 20, each with its twin
+/// on the f32 tape.
 fn default_step(c: &mut Criterion) {
     let ds = pinned_model();
     let data = demos();
@@ -169,6 +177,22 @@ fn default_step(c: &mut Criterion) {
             |b| {
                 b.iter(|| {
                     trajectory_loss_and_gradient(&ds, &data, black_box(&rows), 0, 1.0, 1 << 29)
+                        .unwrap()
+                })
+            },
+        );
+        group.bench_function(
+            format!("velocity term, {per_demo} pairs per demonstration, f32"),
+            |b| {
+                b.iter(|| loss_and_gradient_sharded_in::<f32>(&ds, black_box(&xs), &vs, 1).unwrap())
+            },
+        );
+        group.bench_function(
+            format!("trajectory term, {per_demo} times per demonstration, f32"),
+            |b| {
+                b.iter(|| {
+                    let rows = black_box(&rows);
+                    trajectory_loss_and_gradient_in::<f32>(&ds, &data, rows, 0, 1.0, 1 << 29)
                         .unwrap()
                 })
             },

@@ -51,13 +51,14 @@ zero_init = false\nspeed_layers = 0\nspeed_width = 32\n\n\
 [data]\nsampling = \"stratified\"\npoints_per_demo = 20\nbatch_size = 0\n\n\
 [optimiser]\niterations = 1200\nlearning_rate = 0.001\nschedule = \"constant\"\n\
 final_lr_fraction = 0.05\ngrad_clip = 10.0\nweight_decay = 0.0\naverage = 0.0\n\
-budget_seconds = 0.0\n\n\
+budget_seconds = 0.0\nprecision = \"f64\"\n\n\
 [trajectory]\nweight = 1.0\npoints_per_demo = 20\nwindow = 0\npath_weight = 1.0\n\n\
 [monitor]\ncriterion = \"rollout\"\neval_every = 100\n\n\
 [attempts]\ncount = 1\nselect_by = \"rollout\"\nselect_after = 0\nrestarts = 0\n\
 collapse_fraction = 0.1\n";
 
-/// Every setting away from its default (and valid together).
+/// Every setting away from its default (and valid together), but `optimiser.precision`: f32
+/// refuses the learned speed ([`precision_f32_is_a_setting_that_refuses_a_learned_speed`]).
 fn all_changed() -> TrainSettings {
     TrainSettings::from_toml(
         "seed = 7\nthreads = 3\n\
@@ -526,6 +527,11 @@ fn every_named_setting_saves_under_the_name_it_was_read_by() {
         &s.monitor.criterion
     });
     every_name_saves_as_read(
+        "optimiser.precision",
+        PrecisionKind::value_variants(),
+        |s| &s.optimiser.precision,
+    );
+    every_name_saves_as_read(
         "attempts.select_by",
         AttemptSelection::value_variants(),
         |s| &s.attempts.select_by,
@@ -646,4 +652,41 @@ fn an_unknown_name_says_which_key_and_what_is_valid() {
         let err = flags(&[&format!("--{flag}"), "bogus"]).err().unwrap();
         assert!(err.to_string().contains(&unknown), "{err}");
     }
+}
+
+#[test]
+fn precision_f32_is_a_setting_that_refuses_a_learned_speed() {
+    // A file without the key (every file saved before it) trains in f64.
+    for file in [FLAT_FILE, SECTIONED_FILE, "[optimiser]\niterations = 5\n"] {
+        let s = TrainSettings::from_toml(file).unwrap();
+        assert_eq!(s.optimiser.precision, PrecisionKind::F64);
+        assert_eq!(s.train_config().precision, diffeo_ds::Precision::F64);
+    }
+    let s = flags(&["--precision", "f32"]).unwrap();
+    assert_eq!(s.optimiser.precision, PrecisionKind::F32);
+    assert_eq!(s.train_config().precision, diffeo_ds::Precision::F32);
+    assert_eq!(
+        TrainSettings::from_toml("precision = \"f32\"\n").unwrap(),
+        s
+    );
+    let err = flags(&["--precision", "f16"]).unwrap_err().to_string();
+    assert!(err.contains("f64") && err.contains("f32"), "{err}");
+    // A learned speed is not on the f32 tape: refused by the validation, from every source.
+    let refused = flags(&[
+        "--precision",
+        "f32",
+        "--speed-layers",
+        "1",
+        "--trajectory-weight",
+        "0",
+    ])
+    .unwrap_err()
+    .to_string();
+    assert!(refused.contains("optimiser.precision = f32"), "{refused}");
+    let file = "[network]\nspeed_layers = 1\n[trajectory]\nweight = 0.0\n\
+                [optimiser]\nprecision = \"f32\"\n";
+    assert_eq!(
+        TrainSettings::from_toml(file).unwrap_err().to_string(),
+        refused
+    );
 }
