@@ -210,7 +210,7 @@ fn an_unknown_key_is_an_error_naming_the_valid_keys() {
         err,
         "line 3: unknown setting `optimiser.lerning_rate`; valid in [optimiser]: iterations, \
          learning_rate, schedule, final_lr_fraction, grad_clip, weight_decay, average, \
-         budget_seconds"
+         budget_seconds, precision"
     );
     // An unknown section, a section given as a value.
     let err = message("[optimizer]\niterations = 3\n");
@@ -665,10 +665,11 @@ fn precision_f32_is_a_setting_that_refuses_a_learned_speed() {
     let s = flags(&["--precision", "f32"]).unwrap();
     assert_eq!(s.optimiser.precision, PrecisionKind::F32);
     assert_eq!(s.train_config().precision, diffeo_ds::Precision::F32);
-    assert_eq!(
-        TrainSettings::from_toml("precision = \"f32\"\n").unwrap(),
-        s
-    );
+    let file = "[optimiser]\nprecision = \"f32\"\n";
+    assert_eq!(TrainSettings::from_toml(file).unwrap(), s);
+    // The flat name too (with a flat file's own defaults for the rest).
+    let flat = TrainSettings::from_toml("precision = \"f32\"\n").unwrap();
+    assert_eq!(flat.optimiser.precision, PrecisionKind::F32);
     let err = flags(&["--precision", "f16"]).unwrap_err().to_string();
     assert!(err.contains("f64") && err.contains("f32"), "{err}");
     // A learned speed is not on the f32 tape: refused by the validation, from every source.
