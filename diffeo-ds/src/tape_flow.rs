@@ -69,7 +69,7 @@ pub(crate) fn tape_rhs<'a, T: Real>(
             let (mut v, dv) = net.forward_tape(&mut tape, params, s.parts[0], t, &s.parts[1..]);
             if let Some(p) = pin {
                 let rows = tape.value(v).rows();
-                let p = tape.constant(to_real(1, p.len(), p));
+                let p = tape.constant(Matrix::from_f64_slice(1, p.len(), p));
                 let (np, _) = net.forward_tape(&mut tape, params, p, t, &[]);
                 let neg = tape.scale(np, -T::ONE);
                 v = tape.add_bias_rows(v, neg, 0..rows);
@@ -119,11 +119,6 @@ impl<'a> Segment<'a> {
             dir,
         }
     }
-}
-
-/// A `rows × cols` matrix of `T` from f64 values (each rounded to `T`; a copy for f64).
-pub(crate) fn to_real<T: Real>(rows: usize, cols: usize, values: &[f64]) -> Matrix<T> {
-    Matrix::from_vec(rows, cols, values.iter().map(|&x| T::from_f64(x)).collect())
 }
 
 /// One recorded step: its tape, input leaves, output state and parameter handles.

@@ -27,7 +27,7 @@ use serde::{Deserialize, Serialize};
 use crate::DsError;
 use crate::ds::DiffeoDs;
 use crate::integration::Direction;
-use crate::tape_flow::{Segment, fixed_scheme, to_real};
+use crate::tape_flow::{Segment, fixed_scheme};
 use crate::train::Precision;
 
 /// The trajectory term of [`crate::TrainConfig`]: `weight` × L_traj is added to the velocity
@@ -283,7 +283,10 @@ pub fn trajectory_loss_and_gradient_in<T: Real>(
     let mut stacked = data.starts(data.demos());
     stacked.extend_from_slice(ds.target());
     let back = segment(Direction::Backward);
-    let back_points = back.run(vec![to_real::<T>(n_demos + 1, d, &stacked)], tape_budget);
+    let back_points = back.run(
+        vec![Matrix::<T>::from_f64_slice(n_demos + 1, d, &stacked)],
+        tape_budget,
+    );
     let latent_starts: Matrix = back_points.last()[0].cast();
     let y_star = latent_starts.row(n_demos).to_vec();
 

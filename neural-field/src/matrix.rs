@@ -270,6 +270,25 @@ impl<T: Real> Matrix<T> {
         self.data.iter().all(|x| x.is_finite())
     }
 
+    /// A `rows × cols` matrix from f64 values, each rounded to `T` (a copy for f64).
+    ///
+    /// # Panics
+    /// If `values.len() != rows * cols`.
+    #[track_caller]
+    pub fn from_f64_slice(rows: usize, cols: usize, values: &[f64]) -> Self {
+        assert_eq!(
+            values.len(),
+            rows * cols,
+            "from_f64_slice: {} values for {rows} × {cols}",
+            values.len()
+        );
+        let mut m = Self::scratch(rows, cols);
+        for (y, &x) in m.data.iter_mut().zip(values) {
+            *y = T::from_f64(x);
+        }
+        m
+    }
+
     /// The matrix in another scalar type, entry by entry through f64 (rounded to nearest when
     /// narrowing, exact when widening).
     pub fn cast<U: Real>(&self) -> Matrix<U> {

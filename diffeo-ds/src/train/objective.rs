@@ -11,7 +11,7 @@ use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
 use crate::integration::Direction;
 use crate::speed::{speed_gradient, speeds_into};
-use crate::tape_flow::{Segment, fixed_scheme, to_real};
+use crate::tape_flow::{Segment, fixed_scheme};
 use crate::trajectory::trajectory_loss_and_gradient_in;
 
 use super::config::{Precision, TrainConfig};
@@ -177,7 +177,10 @@ fn shard_loss_and_gradient<T: Real>(
     let mut stacked = positions.to_vec();
     stacked.extend_from_slice(ds.target());
     let back = Segment::of(ds.flow(), tableau, steps, Direction::Backward);
-    let back_points = back.run(vec![to_real::<T>(m + 1, d, &stacked)], tape_budget);
+    let back_points = back.run(
+        vec![Matrix::<T>::from_f64_slice(m + 1, d, &stacked)],
+        tape_budget,
+    );
     let latent: Matrix = back_points.last()[0].cast();
     let y_star = latent.row(m).to_vec();
 

@@ -15,12 +15,11 @@ impl Network {
             .tensors
             .iter()
             .map(|t| {
-                let values = &self.params[t.offset..t.offset + t.len()];
-                let mut m = Matrix::scratch(t.rows, t.cols);
-                for (x, p) in m.as_mut_slice().iter_mut().zip(values) {
-                    *x = T::from_f64(*p);
-                }
-                tape.leaf(m)
+                tape.leaf(Matrix::from_f64_slice(
+                    t.rows,
+                    t.cols,
+                    &self.params[t.offset..t.offset + t.len()],
+                ))
             })
             .collect();
         let mut effective = leaves.clone();
