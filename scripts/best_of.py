@@ -7,10 +7,10 @@ Attempt i of seed s is the single run from seed s + i * 1000003, so the kept att
 is the single trial with the smallest mean SEA (checked bit for bit against the tool on
 Sshape seed 0 with two attempts: `results/dev/attempts-2-area`, in git at 45285cd).
 
-    for d in sdsef-release path-1 path-1-seeds-b path-1-seeds-c; do
+    for d in sdsef-release reproduction; do
         tar -xJf results/$d/trials.tar.xz -C results/$d; done      # the trials, from the archives
-    python3 scripts/best_of.py results/sdsef-release results/path-1 results/path-1-seeds-b \
-        results/path-1-seeds-c
+    python3 scripts/best_of.py results/sdsef-release results/reproduction/attempt-1 \
+        results/reproduction/attempt-2
 
 takes the baseline's directory, then one directory per attempt: directory i holds the single
 runs from seeds s + i * 1000003, s = 0, 1, 2. It prints, per shape, the SEA and MSE of the best

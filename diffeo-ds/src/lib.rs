@@ -36,7 +36,7 @@ pub use train::{
     rollout_area, rollout_error, rollout_error_and_area, train,
 };
 pub use trajectory::{
-    TrajectoryLoss, solution_error, trajectory_loss, trajectory_loss_and_gradient,
+    SOLUTION_TIMES, TrajectoryLoss, solution_error, trajectory_loss, trajectory_loss_and_gradient,
     trajectory_loss_and_gradient_in,
 };
 

@@ -130,11 +130,28 @@ fn diagonal_gain(ds: &DiffeoDs, data: &TrainingData, window: usize) -> Result<Ve
     Ok((0..d).map(|i| k[i * d + i]).collect())
 }
 
+/// Sample times per demonstration at which [`solution_error`] compares, at most.
+pub const SOLUTION_TIMES: usize = 100;
+
+/// The indices of at most `max` samples of `len`, evenly spaced from the first to the last
+/// (all of them when `len ≤ max`).
+fn spread_indices(len: usize, max: usize) -> impl Iterator<Item = usize> {
+    let n = len.min(max.max(2));
+    (0..n).map(move |j| {
+        if n == len {
+            j
+        } else {
+            ((j * (len - 1)) as f64 / (n - 1) as f64).round() as usize
+        }
+    })
+}
+
 /// The mean over `data`'s demonstrations of the index-aligned squared error of the system's
 /// closed-form solution x(τ) = φ_1(y* + exp(−K τ)(φ_1⁻¹(x₀) − y*)) from the demonstration's
-/// start x₀, at its sample times, against it: the rollout error of
+/// start x₀ against it, at [`SOLUTION_TIMES`] of its sample times spread from the first to the
+/// last (all of them for a shorter demonstration): the rollout error of
 /// [`crate::rollout_error`] without the time stepper's error, for one backward solve per
-/// demonstration and one batched forward solve of its samples instead of a full query per
+/// demonstration and one batched forward solve of those samples instead of a full query per
 /// Euler step (the `Solution` monitor).
 ///
 /// # Errors
@@ -164,7 +181,7 @@ pub fn solution_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError
                 "the solution monitor needs demonstrations with a sampling interval".into(),
             )
         })?;
-        for k in 0..span.len {
+        for k in spread_indices(span.len, SOLUTION_TIMES) {
             let tau = k as f64 * dt;
             latent.extend(
                 (0..d).map(|i| y_star[i] + (-gain[i] * tau).exp() * (y0[n * d + i] - y_star[i])),
@@ -176,13 +193,15 @@ pub fn solution_error(ds: &DiffeoDs, data: &TrainingData) -> Result<f64, DsError
     let mut total = 0.0;
     let mut rows = predicted.chunks_exact(d);
     for span in data.demos() {
-        let sq: f64 = data
-            .demo_positions(span)
-            .chunks_exact(d)
+        let demo = data.demo_positions(span);
+        let (sq, count) = spread_indices(span.len, SOLUTION_TIMES)
             .zip(rows.by_ref())
-            .map(|(x, p)| x.iter().zip(p).map(|(a, b)| (a - b) * (a - b)).sum::<f64>())
-            .sum();
-        total += sq / span.len as f64;
+            .fold((0.0, 0usize), |(sq, count), (k, p)| {
+                let x = &demo[k * d..(k + 1) * d];
+                let e: f64 = x.iter().zip(p).map(|(a, b)| (a - b) * (a - b)).sum();
+                (sq + e, count + 1)
+            });
+        total += sq / count as f64;
     }
     let value = total / data.demos().len() as f64;
     if value.is_finite() {

@@ -5,7 +5,7 @@
 use anyhow::Result;
 use diffeo_ds::DiffeoDs;
 use learn::pipeline::DemoMetrics;
-use learn::settings::TrainSettings;
+use learn::settings::{PrecisionKind, TrainSettings};
 use serde::{Deserialize, Serialize};
 
 use crate::compare::{CompareSettings, MethodKind, Preprocessing, Protocol};
@@ -70,20 +70,23 @@ fn key_parts(key: &str) -> Option<(&str, &str)> {
 }
 
 /// The ODE settings of a saved key's own part, read as a config file is (flat keys saved before
-/// the settings had sections read as the same settings). A key saved before the trajectory
-/// term's path part had a key of its own stands for `trajectory.path_weight = 0`: those runs
-/// had no path part, and the weight 0 trains them again bit for bit (checked on Sshape seed 0
-/// of `results/compare3`: the same monitor history to the last digit).
+/// the settings had sections read as the same settings). A key saved before a setting had a
+/// key of its own stands for what runs did then:
+/// - no `trajectory.path_weight`: `0`. Those runs had no path part, and the weight 0 trains
+///   them again bit for bit (checked on Sshape seed 0 of `results/compare3`: the same monitor
+///   history to the last digit).
+/// - no `optimiser.precision`: `f64`, the only precision there was.
 ///
 /// # Errors
 /// Text that is not settings.
 pub fn saved_ode_settings(own: &str) -> Result<TrainSettings> {
     let mut settings = TrainSettings::from_toml(own)?;
-    if learn::settings::Overrides::from_toml(own)?
-        .get("trajectory.path_weight")?
-        .is_none()
-    {
+    let saved = learn::settings::Overrides::from_toml(own)?;
+    if saved.get("trajectory.path_weight")?.is_none() {
         settings.trajectory.path_weight = 0.0;
+    }
+    if saved.get("optimiser.precision")?.is_none() {
+        settings.optimiser.precision = PrecisionKind::F64;
     }
     Ok(settings)
 }

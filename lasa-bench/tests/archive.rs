@@ -236,7 +236,8 @@ fn sweep_of_command(dir: &Path, command: &str, extra: &[&str]) -> Sweep {
 /// The ODE keys of every run in `results/` (saved as flat TOML, before the settings had
 /// sections) read as settings, match the key of the settings its command gives today (a
 /// sectioned key: not the same text), and `--resume` finds its trials in its archive; one
-/// setting more does not.
+/// setting more does not. The runs of a directory of several (`results/reproduction`) find
+/// theirs in its archive too.
 #[test]
 fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
     use lasa_bench::compare::{MethodKind, same_settings, saved_ode_settings};
@@ -248,39 +249,49 @@ fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
             continue;
         };
         let manifest: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let Some(keys) = manifest["settings_keys"]["Ode"].as_array() else {
-            continue;
+        let no_keys = Vec::new();
+        let of_dir = match manifest["settings_keys"]["Ode"].as_array() {
+            Some(keys) => vec![(dir.clone(), manifest["command"].clone(), keys)],
+            None => match manifest["runs"].as_object() {
+                Some(several) => several
+                    .iter()
+                    .map(|(name, run)| (dir.join(name), run["command"].clone(), &no_keys))
+                    .collect(),
+                None => continue,
+            },
         };
-        let command = manifest["command"].as_str().unwrap();
-        let sweep = sweep_of_command(&dir, command, &[]);
-        let job = *sweep
-            .jobs()
-            .iter()
-            .find(|j| j.method == MethodKind::Ode)
-            .unwrap();
-        let key = sweep.trial_key(&job);
-        let changed = sweep_of_command(&dir, command, &["--iters=1201"]);
-        for saved in keys {
-            let saved = saved.as_str().unwrap();
-            let (_, own) = saved.split_once("; ").unwrap();
-            let then = saved_ode_settings(own).unwrap();
-            assert_eq!(then.optimiser.iterations, 1200, "{}", dir.display());
-            assert_ne!(saved, key);
-            assert!(
-                same_settings(MethodKind::Ode, saved, &key),
-                "{}: {command}\n{saved}\n{key}",
-                dir.display()
-            );
-            assert!(!same_settings(
-                MethodKind::Ode,
-                saved,
-                &changed.trial_key(&job)
-            ));
+        for (dir, command, keys) in of_dir {
+            let command = command.as_str().unwrap();
+            let sweep = sweep_of_command(&dir, command, &[]);
+            let job = *sweep
+                .jobs()
+                .iter()
+                .find(|j| j.method == MethodKind::Ode)
+                .unwrap();
+            let key = sweep.trial_key(&job);
+            let changed = sweep_of_command(&dir, command, &["--iters=1201"]);
+            for saved in keys {
+                let saved = saved.as_str().unwrap();
+                let (_, own) = saved.split_once("; ").unwrap();
+                let then = saved_ode_settings(own).unwrap();
+                assert_eq!(then.optimiser.iterations, 1200, "{}", dir.display());
+                assert_ne!(saved, key);
+                assert!(
+                    same_settings(MethodKind::Ode, saved, &key),
+                    "{}: {command}\n{saved}\n{key}",
+                    dir.display()
+                );
+                assert!(!same_settings(
+                    MethodKind::Ode,
+                    saved,
+                    &changed.trial_key(&job)
+                ));
+            }
+            let trial = sweep.saved(&job).unwrap();
+            assert!(trial.is_some(), "{}: {}", dir.display(), job.name());
+            assert!(changed.saved(&job).unwrap().is_none());
+            runs += 1;
         }
-        let trial = sweep.saved(&job).unwrap();
-        assert!(trial.is_some(), "{}: {}", dir.display(), job.name());
-        assert!(changed.saved(&job).unwrap().is_none());
-        runs += 1;
     }
-    assert!(runs >= 6, "{runs}");
+    assert!(runs >= 14, "{runs}");
 }

@@ -57,8 +57,8 @@ budget_seconds = 0.0\nprecision = \"f64\"\n\n\
 [attempts]\ncount = 1\nselect_by = \"rollout\"\nselect_after = 0\nrestarts = 0\n\
 collapse_fraction = 0.1\n";
 
-/// Every setting away from its default (and valid together), but `optimiser.precision`: f32
-/// refuses the learned speed ([`precision_f32_is_a_setting_that_refuses_a_learned_speed`]).
+/// Every setting away from its default (and valid together): `optimiser.precision` is f64, as
+/// the learned speed needs ([`precision_f32_is_a_setting_that_refuses_a_learned_speed`]).
 fn all_changed() -> TrainSettings {
     TrainSettings::from_toml(
         "seed = 7\nthreads = 3\n\
@@ -68,10 +68,10 @@ fn all_changed() -> TrainSettings {
          [data]\nsampling = \"fixed\"\npoints_per_demo = 50\nbatch_size = 16\n\
          [optimiser]\niterations = 30\nlearning_rate = 0.02\nschedule = \"cosine\"\n\
          final_lr_fraction = 0.5\ngrad_clip = 1.0\nweight_decay = 1e-4\naverage = 0.9\n\
-         budget_seconds = 60.0\n\
+         budget_seconds = 60.0\nprecision = \"f64\"\n\
          [trajectory]\nweight = 0.5\npoints_per_demo = 7\nwindow = 3\npath_weight = 0.25\n\
          [monitor]\ncriterion = \"loss\"\neval_every = 5\n\
-         [attempts]\ncount = 2\nselect_by = \"rollout\"\nselect_after = 10\nrestarts = 1\n\
+         [attempts]\ncount = 3\nselect_by = \"rollout\"\nselect_after = 10\nrestarts = 1\n\
          collapse_fraction = 0.3\n",
     )
     .unwrap()
@@ -159,7 +159,8 @@ fn every_key_has_one_flat_name_and_every_flag_names_a_key() {
 }
 
 /// Keys a flat file leaves out mean what they meant when it was saved: one attempt compared by
-/// rollout MSE; a sectioned file leaving them out means today's defaults.
+/// rollout MSE, f64, the rollout monitor; a sectioned file leaving them out means today's
+/// defaults.
 #[test]
 fn keys_left_out_mean_what_they_meant_when_the_file_was_saved() {
     let flat = TrainSettings::from_toml("iterations = 500\n").unwrap();
@@ -167,16 +168,18 @@ fn keys_left_out_mean_what_they_meant_when_the_file_was_saved() {
         (flat.attempts.count, flat.attempts.select_by),
         (1, AttemptSelection::Rollout)
     );
+    assert_eq!(flat.optimiser.precision, PrecisionKind::F64);
+    assert_eq!(flat.monitor.criterion, MonitorKind::Rollout);
     assert_eq!(flat.trajectory.path_weight.to_bits(), 1.0f64.to_bits());
     let sectioned = TrainSettings::from_toml("[optimiser]\niterations = 500\n").unwrap();
     assert_eq!(sectioned.attempts, AttemptSettings::default());
-    assert_eq!(
-        TrainSettings {
-            attempts: AttemptSettings::default(),
-            ..flat
-        },
-        sectioned
-    );
+    assert_eq!(sectioned.optimiser.precision, PrecisionKind::F32);
+    assert_eq!(sectioned.monitor, MonitorSettings::default());
+    let mut now = flat.clone();
+    now.attempts = AttemptSettings::default();
+    now.optimiser.precision = PrecisionKind::F32;
+    now.monitor = MonitorSettings::default();
+    assert_eq!(now, sectioned);
     // `seed` and `threads` alone (and nothing) are the sectioned form.
     assert_eq!(
         TrainSettings::from_toml("seed = 4\n").unwrap(),
@@ -282,12 +285,17 @@ const FLAG_VALUES: [&[(&str, &str)]; 32] = [
     &[("latent-gain", "2")],
     &[("average", "0.9")],
     &[("restarts", "2")],
-    &[("attempts", "2")],
+    &[("attempts", "3")],
     &[("select-by", "rollout")],
     &[("select-after", "5")],
-    &[("speed-layers", "1"), ("trajectory-weight", "0")],
+    &[
+        ("speed-layers", "1"),
+        ("trajectory-weight", "0"),
+        ("precision", "f64"),
+        ("monitor", "rollout"),
+    ],
     &[("speed-width", "16")],
-    &[("precision", "f32")],
+    &[("precision", "f64")],
 ];
 
 /// A flag, the key in a sectioned file, the flat name in an old file's style, the Python
@@ -444,7 +452,7 @@ fn the_train_config_follows_the_settings() {
     let c = s.train_config();
     assert!(matches!(c.minibatch, Minibatch::Shuffled { size: 16 }));
     assert!(matches!(c.schedule, LrSchedule::Constant));
-    assert!(matches!(c.monitor, Monitor::Rollout));
+    assert!(matches!(c.monitor, Monitor::Solution));
     assert_eq!(
         c.trajectory.unwrap().path_weight.to_bits(),
         1.0f64.to_bits()
@@ -656,17 +664,23 @@ fn an_unknown_name_says_which_key_and_what_is_valid() {
 
 #[test]
 fn precision_f32_is_a_setting_that_refuses_a_learned_speed() {
-    // A file without the key (every file saved before it) trains in f64.
-    for file in [FLAT_FILE, SECTIONED_FILE, "[optimiser]\niterations = 5\n"] {
+    // A flat file (saved before the key) trains in f64, as does the sectioned file saying so;
+    // a sectioned file without the key takes the default, f32.
+    for (file, precision) in [
+        (FLAT_FILE, diffeo_ds::Precision::F64),
+        (SECTIONED_FILE, diffeo_ds::Precision::F64),
+        ("[optimiser]\niterations = 5\n", diffeo_ds::Precision::F32),
+    ] {
         let s = TrainSettings::from_toml(file).unwrap();
-        assert_eq!(s.optimiser.precision, PrecisionKind::F64);
-        assert_eq!(s.train_config().precision, diffeo_ds::Precision::F64);
+        assert_eq!(s.train_config().precision, precision, "{file}");
     }
     let s = flags(&["--precision", "f32"]).unwrap();
-    assert_eq!(s.optimiser.precision, PrecisionKind::F32);
+    assert_eq!(s, TrainSettings::default());
     assert_eq!(s.train_config().precision, diffeo_ds::Precision::F32);
     let file = "[optimiser]\nprecision = \"f32\"\n";
     assert_eq!(TrainSettings::from_toml(file).unwrap(), s);
+    let s = flags(&["--precision", "f64"]).unwrap();
+    assert_eq!(s.train_config().precision, diffeo_ds::Precision::F64);
     // The flat name too (with a flat file's own defaults for the rest).
     let flat = TrainSettings::from_toml("precision = \"f32\"\n").unwrap();
     assert_eq!(flat.optimiser.precision, PrecisionKind::F32);
@@ -683,11 +697,17 @@ fn precision_f32_is_a_setting_that_refuses_a_learned_speed() {
     ])
     .unwrap_err()
     .to_string();
-    assert!(refused.contains("optimiser.precision = f32"), "{refused}");
+    assert!(
+        refused.contains("optimiser.precision = f32") && refused.contains("--precision f64"),
+        "{refused}"
+    );
     let file = "[network]\nspeed_layers = 1\n[trajectory]\nweight = 0.0\n\
                 [optimiser]\nprecision = \"f32\"\n";
     assert_eq!(
         TrainSettings::from_toml(file).unwrap_err().to_string(),
         refused
     );
+    // f32 is the default, so a learned speed with the precision left out is refused alike.
+    let by_default = flags(&["--speed-layers", "1", "--trajectory-weight", "0"]).unwrap_err();
+    assert_eq!(by_default.to_string(), refused);
 }

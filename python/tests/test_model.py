@@ -132,9 +132,9 @@ def test_a_callback_sees_every_step_and_can_stop_training(sshape):
     m = odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, attempts=1, **fit)
     assert seen == [(0, i) for i in range(1, 6)]
     assert m.report["iterations_run"] == 5 and m.report["termination"] == "interrupted"
-    # Two of the default three attempts train side by side on the default two threads; the
-    # first `False`, from whichever attempt reaches step 5 first, stops both (the other may
-    # not have reached its first step), and the third never starts.
+    # The default two attempts train side by side on the default two threads; the first
+    # `False`, from whichever attempt reaches step 5 first, stops both (the other may not have
+    # reached its first step).
     seen.clear()
     m = odemorph.DiffeoDS.fit(sshape.positions, sshape.velocities, **fit)
     for attempt in (0, 1):
@@ -217,9 +217,9 @@ def test_fit_of_3d_data_with_dt_compares_the_default_attempts_by_rollout_mse():
     demo = np.hstack([1 - t, 0.5 * (1 - t) ** 2, -(1 - t)])
     vel = np.gradient(demo, t[:, 0], axis=0)
     small = dict(iterations=4, eval_every=2, layers=1, width=8, progress=False)
-    # Three attempts by default; the swept area is 2-D, so the MSE of the rollouts compares them.
+    # Two attempts by default; the swept area is 2-D, so the MSE of the rollouts compares them.
     m = odemorph.DiffeoDS.fit([demo], [vel], dt=1 / 59, **small)
-    assert m.dim == 3 and m.report["kept_attempt"] in (0, 1, 2)
+    assert m.dim == 3 and m.report["kept_attempt"] in (0, 1)
     with pytest.raises(ValueError, match="needs 2-D demonstrations"):
         odemorph.DiffeoDS.fit([demo], [vel], dt=1 / 59, select_by="rollout-area", **small)
 
@@ -260,6 +260,10 @@ def test_training_releases_the_gil(sshape):
 def test_a_learned_speed_fits_round_trips_and_keeps_the_lyapunov_decrease(sshape, tmp_path):
     args = (sshape.positions, sshape.velocities)
     kw = dict(dt=sshape.dt, iterations=20, eval_every=10, layers=1, width=8, progress=False)
+    # The defaults' f32 tape and solution monitor do not cover a learned speed: refused.
+    with pytest.raises(ValueError, match="--precision f64 --monitor rollout"):
+        odemorph.DiffeoDS.fit(*args, speed_layers=1, trajectory_weight=0.0, **kw)
+    kw.update(precision="f64", monitor="rollout")
     m = odemorph.DiffeoDS.fit(*args, speed_layers=1, speed_width=4, trajectory_weight=0.0, **kw)
     path = tmp_path / "speed.json"
     m.save(path)

@@ -591,7 +591,7 @@ fn an_interrupted_sdsef_training_is_not_a_finished_trial() {
 }
 
 #[test]
-fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
+fn a_trial_saved_before_a_key_existed_counts_as_what_ran_then() {
     // Saved on 2026-12-18 with the settings of then (one attempt, no path part), in results/compare3.
     let saved = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/pipeline/fixtures/trial-2026-12-18-reproduction-ode-Sshape-seed0.json");
@@ -615,6 +615,10 @@ fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
         monitor: learn::settings::MonitorSettings {
             criterion: MonitorKind::Rollout,
             ..learn::settings::MonitorSettings::default()
+        },
+        optimiser: learn::settings::OptimiserSettings {
+            precision: learn::settings::PrecisionKind::F64,
+            ..learn::settings::OptimiserSettings::default()
         },
         ..TrainSettings::default()
     };
@@ -643,6 +647,14 @@ fn a_trial_saved_before_the_path_part_had_a_key_counts_as_path_weight_zero() {
         TrainSettings {
             optimiser: learn::settings::OptimiserSettings {
                 iterations: 1199,
+                ..then.optimiser.clone()
+            },
+            ..then.clone()
+        },
+        // A key saved before `optimiser.precision` stands for f64, not today's default f32.
+        TrainSettings {
+            optimiser: learn::settings::OptimiserSettings {
+                precision: learn::settings::PrecisionKind::F32,
                 ..then.optimiser.clone()
             },
             ..then.clone()

@@ -448,6 +448,38 @@ mod tests {
     }
 
     #[test]
+    fn solution_error_of_a_long_demonstration_compares_at_spread_times() {
+        // The identity flow against a demonstration that stands still: the error at sample k
+        // is (1 − e^{−k dt})² ‖x₀‖². With 1 000 samples the monitor compares at the 100
+        // indices round(j · 999 / 99), j = 0..99, first and last included.
+        let ds = identity_flow_system(2);
+        let (dt, n) = (0.004, 1000);
+        let x0 = [0.5, -0.2];
+        let still = x0.repeat(n);
+        let v = vec![0.0; still.len()];
+        let data = TrainingData::from_demos(2, &[(&still, &v, dt)]).unwrap();
+        let at = |k: usize| {
+            let s = 1.0 - (-(k as f64) * dt).exp();
+            s * s * (0.5f64 * 0.5 + 0.2 * 0.2)
+        };
+        let times = crate::SOLUTION_TIMES;
+        let indices: Vec<usize> = (0..times)
+            .map(|j| ((j * (n - 1)) as f64 / (times - 1) as f64).round() as usize)
+            .collect();
+        assert_eq!((indices[0], indices[times - 1]), (0, n - 1));
+        assert!(indices.windows(2).all(|w| w[0] < w[1]));
+        let expected = indices.iter().map(|&k| at(k)).sum::<f64>() / times as f64;
+        let all = (0..n).map(at).sum::<f64>() / n as f64;
+        let got = crate::solution_error(&ds, &data).unwrap();
+        assert!(
+            (got - expected).abs() <= 1e-15 * expected,
+            "{got} vs {expected}"
+        );
+        // The spread samples stand for all of them: within 1 % here.
+        assert!((got - all).abs() <= 0.01 * all, "{got} vs {all}");
+    }
+
+    #[test]
     fn solution_error_of_a_random_field_tracks_its_euler_rollouts() {
         // A random (not the identity) field on LASA-like data: the closed form and Euler's
         // rollouts differ by the time stepper's error only, O(dt).

@@ -72,10 +72,10 @@ impl Named for MonitorKind {
 /// The scalar type of the training tape (`optimiser.precision`): `diffeo_ds::Precision`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum PrecisionKind {
-    /// f64 throughout (the default).
+    /// f64 throughout (what a learned speed needs).
     F64,
-    /// The loss and gradient's solves in f32 (parameters, Adam, evaluation and the model stay
-    /// f64); not with a learned speed.
+    /// The loss and gradient's solves in f32, the default (parameters, Adam, evaluation and
+    /// the model stay f64); not with a learned speed.
     F32,
 }
 

@@ -6,10 +6,12 @@
 //!
 //! ```
 //! use learn::settings::TrainSettings;
-//! let s = TrainSettings::from_toml("[optimiser]\niterations = 500\n\n[attempts]\ncount = 2\n")?;
-//! assert_eq!((s.optimiser.iterations, s.attempts.count), (500, 2));
-//! // Files saved before the sections existed read as the same settings.
-//! let flat = "iterations = 500\nattempts = 2\nselect_by = \"rollout-area\"\n";
+//! let s = TrainSettings::from_toml("[optimiser]\niterations = 500\n\n[attempts]\ncount = 3\n")?;
+//! assert_eq!((s.optimiser.iterations, s.attempts.count), (500, 3));
+//! // Files saved before the sections existed read as the same settings (the keys they leave
+//! // out at what they meant then: here f64 and the rollout monitor, so both are given).
+//! let flat = "iterations = 500\nattempts = 3\nselect_by = \"rollout-area\"\n\
+//!             precision = \"f32\"\nmonitor = \"solution\"\n";
 //! let flat = TrainSettings::from_toml(flat)?;
 //! assert_eq!(flat, s);
 //! assert!(s.to_toml().contains("\n[optimiser]\niterations = 500\n"));
@@ -95,18 +97,27 @@ impl Default for TrainSettings {
 }
 
 impl TrainSettings {
-    /// What a flat file (saved before sections) means by a key it leaves out: the defaults,
-    /// except one attempt compared by rollout MSE (such files left out `attempts` at 1 and
-    /// `select_by` at `rollout`, and files saved before attempts existed ran one). A
-    /// `trajectory_path_weight` left out takes the default.
+    /// What a flat file (saved before sections) means by a key it leaves out: the defaults
+    /// of then. One attempt compared by rollout MSE (such files left out `attempts` at 1 and
+    /// `select_by` at `rollout`, and files saved before attempts existed ran one), f64, the
+    /// rollout monitor. A `trajectory_path_weight` left out takes the default.
     pub fn flat_file_defaults() -> Self {
+        let now = Self::default();
         Self {
+            optimiser: OptimiserSettings {
+                precision: PrecisionKind::F64,
+                ..now.optimiser
+            },
+            monitor: MonitorSettings {
+                criterion: MonitorKind::Rollout,
+                ..now.monitor
+            },
             attempts: AttemptSettings {
                 count: 1,
                 select_by: AttemptSelection::Rollout,
-                ..AttemptSettings::default()
+                ..now.attempts
             },
-            ..Self::default()
+            ..now
         }
     }
 
@@ -174,12 +185,23 @@ impl TrainSettings {
                 self.network.speed_layers
             );
         }
-        if self.network.speed_layers > 0 && self.optimiser.precision == PrecisionKind::F32 {
-            bail!(
-                "a learned speed (network.speed_layers = {}) is not supported with \
-                 optimiser.precision = f32 (--precision f32): train it in f64",
-                self.network.speed_layers
-            );
+        if self.network.speed_layers > 0 {
+            let mut unsupported = Vec::new();
+            if self.optimiser.precision == PrecisionKind::F32 {
+                unsupported.push("optimiser.precision = f32");
+            }
+            if self.monitor.criterion == MonitorKind::Solution {
+                unsupported.push("monitor.criterion = solution");
+            }
+            if !unsupported.is_empty() {
+                bail!(
+                    "a learned speed (network.speed_layers = {}) is not supported with {} \
+                     (the defaults are f32 and the solution monitor): train it with \
+                     --precision f64 --monitor rollout",
+                    self.network.speed_layers,
+                    unsupported.join(" and ")
+                );
+            }
         }
         Ok(())
     }

@@ -194,7 +194,7 @@ impl Default for OptimiserSettings {
             weight_decay: 0.0,
             average: 0.0,
             budget_seconds: 0.0,
-            precision: PrecisionKind::F64,
+            precision: PrecisionKind::F32,
         }
     }
 }
@@ -313,7 +313,7 @@ pub struct MonitorSettings {
 impl Default for MonitorSettings {
     fn default() -> Self {
         Self {
-            criterion: MonitorKind::Rollout,
+            criterion: MonitorKind::Solution,
             eval_every: 100,
         }
     }
@@ -360,7 +360,7 @@ pub struct AttemptSettings {
 impl Default for AttemptSettings {
     fn default() -> Self {
         Self {
-            count: 3,
+            count: 2,
             select_by: AttemptSelection::RolloutArea,
             select_after: 0,
             restarts: 0,
