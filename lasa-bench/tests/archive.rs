@@ -233,16 +233,16 @@ fn sweep_of_command(dir: &Path, command: &str, extra: &[&str]) -> Sweep {
     Cli::parse_from(argv).sweep.sweep().unwrap()
 }
 
-/// The ODE keys of every run in `results/` (saved as flat TOML, before the settings had
-/// sections) read as settings, match the key of the settings its command gives today (a
-/// sectioned key: not the same text), and `--resume` finds its trials in its archive; one
-/// setting more does not. The runs of a directory of several (`results/reproduction`) find
+/// The ODE keys of every run in `results/` (flat TOML saved before the settings had sections,
+/// or sectioned) read as settings and match the key of the settings its command gives today
+/// (for a flat key, a sectioned key of another text), and `--resume` finds its trials in its
+/// archive; one setting more does not. The runs of a directory of several (`results/reproduction`) find
 /// theirs in its archive too.
 #[test]
 fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
     use lasa_bench::compare::{MethodKind, same_settings, saved_ode_settings};
     let results = Path::new(env!("CARGO_MANIFEST_DIR")).join("../results");
-    let mut runs = 0;
+    let (mut runs, mut flat_keys) = (0, 0);
     for entry in std::fs::read_dir(&results).unwrap() {
         let dir = entry.unwrap().path();
         let Ok(text) = std::fs::read_to_string(dir.join("manifest.json")) else {
@@ -275,7 +275,7 @@ fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
                 let (_, own) = saved.split_once("; ").unwrap();
                 let then = saved_ode_settings(own).unwrap();
                 assert_eq!(then.optimiser.iterations, 1200, "{}", dir.display());
-                assert_ne!(saved, key);
+                flat_keys += usize::from(saved != key);
                 assert!(
                     same_settings(MethodKind::Ode, saved, &key),
                     "{}: {command}\n{saved}\n{key}",
@@ -294,4 +294,6 @@ fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
         }
     }
     assert!(runs >= 14, "{runs}");
+    // The flat keys saved before sections match sectioned keys of another text.
+    assert!(flat_keys >= 6, "{flat_keys}");
 }
