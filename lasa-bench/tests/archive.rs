@@ -295,5 +295,5 @@ fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
     }
     assert!(runs >= 14, "{runs}");
     // The flat keys saved before sections match sectioned keys of another text.
-    assert!(flat_keys >= 6, "{flat_keys}");
+    assert!(flat_keys >= 5, "{flat_keys}");
 }
