@@ -13,7 +13,7 @@ fn at<'a>(tree: &'a serde_json::Value, key: &str) -> &'a serde_json::Value {
     }
 }
 
-/// Every `config.toml` under `results/` and `assets/`, all flat (saved before the settings had
+/// Every flat `config.toml` under `results/` and `assets/` (saved before the settings had
 /// sections), reads as what its lines say: each flat name's value in its setting, and the keys
 /// it leaves out at what they meant then ([`TrainSettings::flat_file_defaults`]). Saved again,
 /// sectioned, it reads back as the same settings.
@@ -24,13 +24,15 @@ fn the_configs_saved_in_results_read_as_their_lines_say() {
     for dir in ["results", "assets"] {
         for e in std::fs::read_dir(root.join(dir)).unwrap() {
             let path = e.unwrap().path().join("config.toml");
-            if path.is_file() {
+            // Sectioned files (runs saved since) are `settings_round_trip_through_the_saved_file`'s.
+            let flat = std::fs::read_to_string(&path).is_ok_and(|t| !t.contains("\n["));
+            if flat {
                 files.push(path);
             }
         }
     }
     files.sort();
-    assert!(files.len() >= 9, "{files:?}");
+    assert!(files.len() >= 7, "{files:?}");
     let then = serde_json::to_value(TrainSettings::flat_file_defaults()).unwrap();
     for path in &files {
         let text = std::fs::read_to_string(path).unwrap();
