@@ -9,7 +9,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use diffeo_ds::neural_field::{Activation, Architecture, Network, NetworkSpec};
 use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{
-    DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, TrainingData,
+    DiffeoDs, Flow, Integration, JacobianMode, LatentDynamics, Precision, TrainingData,
     loss_and_gradient_sharded, loss_and_gradient_sharded_in, rollout_error, solution_error,
     trajectory_loss_and_gradient, trajectory_loss_and_gradient_in,
 };
@@ -86,6 +86,9 @@ fn query(c: &mut Criterion) {
             b.iter(|| ds.velocities(black_box(&xs), mode).unwrap())
         });
     }
+    group.bench_function("tangent, f32", |b| {
+        b.iter(|| ds.velocities_in(black_box(&xs), Precision::F32).unwrap())
+    });
     group.finish();
 }
 

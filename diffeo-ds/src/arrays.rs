@@ -11,6 +11,7 @@ use ndarray::{Array1, Array2, Array3, ArrayView2};
 use crate::DsError;
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::rollout::{Rollout, RolloutConfig};
+use crate::train::Precision;
 
 /// [`lasa_data::row_major`] with this crate's error.
 pub(crate) fn row_major<'a>(
@@ -46,6 +47,23 @@ impl DiffeoDs {
     ) -> Result<Array2<f64>, DsError> {
         let flat = row_major(&xs, self.dim(), "query points (columns)")?;
         Ok(rows_to_array(self.velocities(&flat, mode)?, self.dim()))
+    }
+
+    /// f at every row of `xs` (N × d) in `Tangent` mode with the solves in `precision`, as
+    /// [`DiffeoDs::velocities_in`].
+    ///
+    /// # Errors
+    /// A column count other than d; as [`DiffeoDs::velocities_in`].
+    pub fn velocities_array_in(
+        &self,
+        xs: ArrayView2<'_, f64>,
+        precision: Precision,
+    ) -> Result<Array2<f64>, DsError> {
+        let flat = row_major(&xs, self.dim(), "query points (columns)")?;
+        Ok(rows_to_array(
+            self.velocities_in(&flat, precision)?,
+            self.dim(),
+        ))
     }
 
     /// Rollouts from every row of `starts` (N × d) in lockstep, as [`DiffeoDs::rollouts`];

@@ -16,6 +16,7 @@ use std::rc::Rc;
 use neural_field::{Matrix, NetParams, Network, Real, Tape, Var};
 use ode_solvers::{State, Tableau, rk_step};
 
+use crate::ds::DiffeoDs;
 use crate::integration::Direction;
 use crate::{DsError, Flow, Integration};
 
@@ -234,6 +235,57 @@ impl Segment<'_> {
             adjoint = step.inputs.iter().map(|&v| g.get_or_zeros(v)).collect();
         }
         adjoint
+    }
+}
+
+/// The two solves of f(x) = J_1(y) f0(y) on a tape of `T` for the rows of `positions`, with
+/// x* as an extra last row: [Y; y*] = φ_1⁻¹([X; x*]) backward, w₀ = f0(y) = −K (y − y*) in
+/// f64, then forward [z, w] from (y, w₀), whose w₁ = J_1(y) f0(y) is f(x) without a speed.
+/// The checkpoints are kept for the loss's reverse sweep (tapes within `tape_budget`).
+pub(crate) struct TangentPass<'a, T: Real> {
+    pub(crate) back: Segment<'a>,
+    pub(crate) back_points: Checkpoints<T>,
+    pub(crate) fwd: Segment<'a>,
+    pub(crate) fwd_points: Checkpoints<T>,
+    /// w₁ = J_1(y) f0(y), one row per position.
+    pub(crate) w1: Matrix,
+}
+
+impl<'a, T: Real> TangentPass<'a, T> {
+    /// Runs both solves of `ds` (fixed-step `tableau` × `steps`) for `positions` (m × d).
+    pub(crate) fn run(
+        ds: &'a DiffeoDs,
+        tableau: &'a Tableau,
+        steps: usize,
+        positions: &[f64],
+        tape_budget: usize,
+    ) -> Self {
+        let d = ds.dim();
+        let m = positions.len() / d;
+        let mut stacked = positions.to_vec();
+        stacked.extend_from_slice(ds.target());
+        let back = Segment::of(ds.flow(), tableau, steps, Direction::Backward);
+        let back_points = back.run(
+            vec![Matrix::<T>::from_f64_slice(m + 1, d, &stacked)],
+            tape_budget,
+        );
+        let latent: Matrix = back_points.last()[0].cast();
+        let y_star = latent.row(m).to_vec();
+        let ys = Matrix::from_slice(m, d, &latent.as_slice()[..m * d]);
+        let mut w0 = Matrix::zeros(m, d);
+        for b in 0..m {
+            ds.latent().velocity_into(ys.row(b), &y_star, w0.row_mut(b));
+        }
+        let fwd = Segment::of(ds.flow(), tableau, steps, Direction::Forward);
+        let fwd_points = fwd.run(vec![ys.cast::<T>(), w0.cast::<T>()], tape_budget);
+        let w1 = fwd_points.last()[1].cast();
+        Self {
+            back,
+            back_points,
+            fwd,
+            fwd_points,
+            w1,
+        }
     }
 }
 

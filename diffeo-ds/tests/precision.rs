@@ -1,17 +1,18 @@
-//! Training in f32: the loss and gradient on the f32 tape against the f64 ones and against
-//! finite differences, a short f32 training run, and the refused learned speed.
+//! f32 on the tape: the loss and gradient against the f64 ones and against finite
+//! differences, a short f32 training run, the f32 batch of f against f64, and what f32 refuses.
 
 use std::ops::ControlFlow;
 
 use diffeo_ds::neural_field::Activation;
+use diffeo_ds::ode_solvers::Method;
 use diffeo_ds::{
-    DiffeoDs, DsError, Flow, LatentDynamics, Precision, TrainConfig, TrainingData,
-    loss_and_gradient_sharded, loss_and_gradient_sharded_in, speed_network, train,
-    trajectory_loss_and_gradient, trajectory_loss_and_gradient_in,
+    BATCH_CHUNK, DiffeoDs, DsError, Flow, Integration, JacobianMode, LatentDynamics, Precision,
+    TrainConfig, TrainingData, loss_and_gradient_sharded, loss_and_gradient_sharded_in,
+    speed_network, train, trajectory_loss_and_gradient, trajectory_loss_and_gradient_in,
 };
 use lasa_data::Shape;
 
-use crate::common::{mlp, rk4};
+use crate::common::{mlp, random_ds, rk4};
 
 const BUDGET: usize = 64 << 20;
 
@@ -186,4 +187,62 @@ fn precision_reads_as_f64_or_f32_and_defaults_to_f64() {
     assert_eq!((p, p.to_string()), (Precision::F32, "f32".to_owned()));
     assert_eq!(Precision::of::<f64>(), Precision::F64);
     assert_eq!(Precision::of::<f32>(), Precision::F32);
+}
+
+/// `n` points of dimension 2 spread over [−0.7, 0.7]².
+fn grid_points(n: usize) -> Vec<f64> {
+    (0..2 * n)
+        .map(|i| 0.7 * ((i as f64) * 0.377).sin())
+        .collect()
+}
+
+#[test]
+fn the_f32_batch_of_f_matches_f64_at_f32_accuracy_on_any_thread_count() {
+    // The pinned field with a non-diagonal gain, and an unpinned one; more than one chunk and
+    // a ragged last one.
+    let xs = grid_points(2 * BATCH_CHUNK + 7);
+    for ds in [problem().0, random_ds(2, 4, 10, vec![0.1, 0.2])] {
+        let f64s = ds.velocities(&xs, JacobianMode::Tangent).unwrap();
+        let f32s = ds.velocities_in(&xs, Precision::F32).unwrap();
+        let g = gap(&f32s, &f64s);
+        println!("f32 batch of f: {g:.1e} of the largest entry");
+        // Measured 3.9e-7 and 5.7e-7: a few f32 ε through two solves.
+        assert!(g < 5e-6 && g > 1e-12, "f32 batch gap {g:e}");
+        assert_eq!(ds.velocities_in(&xs, Precision::F64).unwrap(), f64s);
+        let one_thread = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| ds.velocities_in(&xs, Precision::F32).unwrap());
+        assert_eq!(one_thread, f32s, "the f32 batch depends on the threads");
+    }
+}
+
+#[test]
+fn the_f32_batch_refuses_what_its_tape_cannot_run() {
+    let (ds, xs, _) = problem();
+    let sigma = speed_network(2, 1, 4, Activation::Tanh, 0).unwrap();
+    let err = ds
+        .clone()
+        .with_speed(sigma)
+        .unwrap()
+        .velocities_in(&xs, Precision::F32)
+        .unwrap_err();
+    assert!(matches!(err, DsError::Unsupported { .. }), "{err:?}");
+    let adaptive = Integration::Adaptive {
+        method: Method::Dopri5,
+        rtol: 1e-6,
+        atol: 1e-9,
+    };
+    let flow = Flow::new(mlp(2, 2, 8, 1), adaptive).unwrap();
+    let ds_adaptive = DiffeoDs::new(flow, LatentDynamics::identity(2), vec![0.0; 2]).unwrap();
+    let err = ds_adaptive.velocities_in(&xs, Precision::F32).unwrap_err();
+    assert!(matches!(err, DsError::InvalidConfig(_)), "{err:?}");
+    assert!(ds_adaptive.velocities_in(&xs, Precision::F64).is_ok());
+    let mut bad = xs.clone();
+    bad[5] = f64::NAN;
+    let err = ds.velocities_in(&bad, Precision::F32).unwrap_err();
+    assert!(err.to_string().contains("query point"), "{err}");
+    let err = ds.velocities_in(&xs[..3], Precision::F32).unwrap_err();
+    assert!(matches!(err, DsError::DimensionMismatch { .. }), "{err:?}");
 }

@@ -4,8 +4,8 @@ use std::ops::ControlFlow;
 use std::path::PathBuf;
 
 use diffeo_ds::{
-    JacobianMode, Normalization, Progress, RolloutConfig, SavedModel, TimeStepper, TrainReport,
-    TrainingData,
+    JacobianMode, Normalization, Precision, Progress, RolloutConfig, SavedModel, TimeStepper,
+    TrainReport, TrainingData,
 };
 use learn::pipeline;
 use learn::progress::Bar;
@@ -181,6 +181,17 @@ fn mode(name: &str) -> PyResult<JacobianMode> {
     name.parse().map_err(errors::ds)
 }
 
+/// The precision named `name` of a batch query.
+fn precision(name: &str) -> PyResult<Precision> {
+    match name {
+        "f64" => Ok(Precision::F64),
+        "f32" => Ok(Precision::F32),
+        other => Err(PyValueError::new_err(format!(
+            "precision: `{other}` is not a precision; valid: f64, f32"
+        ))),
+    }
+}
+
 #[pymethods]
 impl PyDiffeoDs {
     /// Trains a system on demonstrations.
@@ -349,19 +360,32 @@ impl PyDiffeoDs {
 
     /// f(x) at each row of `x` (N × d → N × d), or at one point (d → d). `mode` picks the
     /// push-forward: `tangent` (default), `variational`, `backward-jacobian` or `autograd`;
-    /// all agree to solver accuracy.
-    #[pyo3(signature = (x, mode = "tangent"))]
+    /// all agree to solver accuracy. `precision="f32"` solves in f32 (`tangent` mode only;
+    /// no learned speed, fixed steps): 1.8–2.3 × as fast, within about 1e-6 relative, for
+    /// dense grids such as plots.
+    #[pyo3(signature = (x, mode = "tangent", precision = "f64"))]
     fn velocity<'py>(
         &self,
         py: Python<'py>,
         x: &Bound<'py, PyAny>,
         mode: &str,
+        precision: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mode = self::mode(mode)?;
+        let precision = self::precision(precision)?;
+        if precision == Precision::F32 && mode != JacobianMode::Tangent {
+            return Err(PyValueError::new_err(format!(
+                "precision f32 evaluates the tangent mode only, not `{mode}`"
+            )));
+        }
         let pts = Points::new(x, "x")?;
         let view = pts.view();
+        let ds = &self.model.ds;
         let f = py
-            .detach(|| self.model.ds.velocities_array(view, mode))
+            .detach(|| match precision {
+                Precision::F64 => ds.velocities_array(view, mode),
+                Precision::F32 => ds.velocities_array_in(view, precision),
+            })
             .map_err(errors::ds)?;
         Ok(if pts.single {
             f.row(0).to_owned().into_pyarray(py).into_any()

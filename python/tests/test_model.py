@@ -44,6 +44,21 @@ def test_velocity_and_lyapunov_equal_the_cli_on_the_same_model_file(cli, sshape_
     assert np.max(np.abs(sshape_model.velocity(xs[0]) - sshape_model.velocity(xs)[0])) <= 1e-12
 
 
+def test_an_f32_grid_of_f_matches_f64_to_f32_accuracy(sshape_model):
+    g = np.linspace(-0.8, 0.8, 30)
+    xs = np.stack(np.meshgrid(g, g), axis=-1).reshape(-1, 2)
+    f64 = sshape_model.velocity(xs)
+    f32 = sshape_model.velocity(xs, precision="f32")
+    assert f32.shape == f64.shape and f32.dtype == np.float64
+    gap = np.max(np.abs(f32 - f64)) / np.max(np.abs(f64))
+    assert 1e-12 < gap < 1e-5, gap
+    assert np.array_equal(sshape_model.velocity(xs, precision="f64"), f64)
+    with pytest.raises(ValueError, match="tangent mode only"):
+        sshape_model.velocity(xs, mode="variational", precision="f32")
+    with pytest.raises(ValueError, match="valid: f64, f32"):
+        sshape_model.velocity(xs, precision="f16")
+
+
 def test_fit_save_load_round_trips_bit_for_bit(sshape_model, tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     sshape_model.save(a)

@@ -9,9 +9,8 @@ use rayon::prelude::*;
 use crate::DsError;
 use crate::ds::{DiffeoDs, JacobianMode};
 use crate::flow::check_batch;
-use crate::integration::Direction;
 use crate::speed::{speed_gradient, speeds_into};
-use crate::tape_flow::{Segment, fixed_scheme};
+use crate::tape_flow::{TangentPass, fixed_scheme};
 use crate::trajectory::trajectory_loss_and_gradient_in;
 
 use super::config::{Precision, TrainConfig};
@@ -173,28 +172,15 @@ fn shard_loss_and_gradient<T: Real>(
     let net = ds.flow().field();
     let k = ds.latent().gain();
 
-    // 1. Backward solve of the shard with x* as an extra last row: [Y; y*] = φ_1⁻¹([X; x*]).
-    let mut stacked = positions.to_vec();
-    stacked.extend_from_slice(ds.target());
-    let back = Segment::of(ds.flow(), tableau, steps, Direction::Backward);
-    let back_points = back.run(
-        vec![Matrix::<T>::from_f64_slice(m + 1, d, &stacked)],
-        tape_budget,
-    );
-    let latent: Matrix = back_points.last()[0].cast();
-    let y_star = latent.row(m).to_vec();
-
-    // 2. Tangent start w₀ = f0(y) = −K (y − y*) row by row.
-    let ys = Matrix::from_slice(m, d, &latent.as_slice()[..m * d]);
-    let mut w0 = Matrix::zeros(m, d);
-    for b in 0..m {
-        ds.latent().velocity_into(ys.row(b), &y_star, w0.row_mut(b));
-    }
-
-    // 3. Forward solve of [z, w]: w₁ = J_1(y) f0(y) = f(x).
-    let fwd = Segment::of(ds.flow(), tableau, steps, Direction::Forward);
-    let fwd_points = fwd.run(vec![ys.cast::<T>(), w0.cast::<T>()], tape_budget);
-    let w1: Matrix = fwd_points.last()[1].cast();
+    // 1.–3. [Y; y*] = φ_1⁻¹([X; x*]), w₀ = f0(y), and the forward solve of [z, w]:
+    // w₁ = J_1(y) f0(y) = f(x).
+    let TangentPass {
+        back,
+        back_points,
+        fwd,
+        fwd_points,
+        w1,
+    } = TangentPass::<T>::run(ds, tableau, steps, positions, tape_budget);
 
     // f = s(x) w₁ (s ≡ 1 without a learned speed). The shard's loss, the adjoint of w₁,
     // 2 s (f − ẋ) / M, and that of each speed, 2 (f − ẋ)·w₁ / M.
