@@ -45,8 +45,7 @@ impl DiffeoDs {
         xs: ArrayView2<'_, f64>,
         mode: JacobianMode,
     ) -> Result<Array2<f64>, DsError> {
-        let flat = row_major(&xs, self.dim(), "query points (columns)")?;
-        Ok(rows_to_array(self.velocities(&flat, mode)?, self.dim()))
+        self.query_rows(xs, |flat| self.velocities(flat, mode))
     }
 
     /// f at every row of `xs` (N × d) in `Tangent` mode with the solves in `precision`, as
@@ -59,11 +58,17 @@ impl DiffeoDs {
         xs: ArrayView2<'_, f64>,
         precision: Precision,
     ) -> Result<Array2<f64>, DsError> {
+        self.query_rows(xs, |flat| self.velocities_in(flat, precision))
+    }
+
+    /// `query` on the rows of `xs` (N × d), its d values per row as an N × d array.
+    fn query_rows(
+        &self,
+        xs: ArrayView2<'_, f64>,
+        query: impl FnOnce(&[f64]) -> Result<Vec<f64>, DsError>,
+    ) -> Result<Array2<f64>, DsError> {
         let flat = row_major(&xs, self.dim(), "query points (columns)")?;
-        Ok(rows_to_array(
-            self.velocities_in(&flat, precision)?,
-            self.dim(),
-        ))
+        Ok(rows_to_array(query(&flat)?, self.dim()))
     }
 
     /// Rollouts from every row of `starts` (N × d) in lockstep, as [`DiffeoDs::rollouts`];

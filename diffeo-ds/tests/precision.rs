@@ -187,6 +187,9 @@ fn precision_reads_as_f64_or_f32_and_defaults_to_f64() {
     assert_eq!((p, p.to_string()), (Precision::F32, "f32".to_owned()));
     assert_eq!(Precision::of::<f64>(), Precision::F64);
     assert_eq!(Precision::of::<f32>(), Precision::F32);
+    assert_eq!("f32".parse::<Precision>().unwrap(), Precision::F32);
+    let err = "f16".parse::<Precision>().unwrap_err();
+    assert!(err.to_string().contains("valid: f64, f32"), "{err}");
 }
 
 /// `n` points of dimension 2 spread over [−0.7, 0.7]².

@@ -181,17 +181,6 @@ fn mode(name: &str) -> PyResult<JacobianMode> {
     name.parse().map_err(errors::ds)
 }
 
-/// The precision named `name` of a batch query.
-fn precision(name: &str) -> PyResult<Precision> {
-    match name {
-        "f64" => Ok(Precision::F64),
-        "f32" => Ok(Precision::F32),
-        other => Err(PyValueError::new_err(format!(
-            "precision: `{other}` is not a precision; valid: f64, f32"
-        ))),
-    }
-}
-
 #[pymethods]
 impl PyDiffeoDs {
     /// Trains a system on demonstrations.
@@ -372,7 +361,7 @@ impl PyDiffeoDs {
         precision: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let mode = self::mode(mode)?;
-        let precision = self::precision(precision)?;
+        let precision: Precision = precision.parse().map_err(errors::ds)?;
         if precision == Precision::F32 && mode != JacobianMode::Tangent {
             return Err(PyValueError::new_err(format!(
                 "precision f32 evaluates the tangent mode only, not `{mode}`"

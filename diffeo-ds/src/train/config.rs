@@ -55,6 +55,18 @@ impl Precision {
     }
 }
 
+impl std::str::FromStr for Precision {
+    type Err = DsError;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [Self::F64, Self::F32]
+            .into_iter()
+            .find(|p| p.name() == s)
+            .ok_or_else(|| {
+                DsError::InvalidConfig(format!("unknown precision `{s}`; valid: f64, f32"))
+            })
+    }
+}
+
 impl std::fmt::Display for Precision {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str(self.name())
