@@ -448,7 +448,8 @@ impl DiffeoDs {
     /// f at the points of `xs` in `Tangent` mode with both solves in `precision`. F64 is
     /// [`DiffeoDs::velocities`] itself. F32 runs the solves of training's f32 tape (the
     /// parameters and points rounded to f32; f0 and the result in f64): 1.8–2.3 × faster, with
-    /// a relative error of order 1e-6, for dense grids of f such as plots. Chunks as in
+    /// an error of about 1e-6 of the largest |f| (up to 1e-4 where a trained flow is stiff),
+    /// for dense grids of f such as plots. Chunks as in
     /// [`DiffeoDs::velocities`], so the result does not depend on the thread count.
     ///
     /// # Errors

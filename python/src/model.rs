@@ -350,8 +350,8 @@ impl PyDiffeoDs {
     /// f(x) at each row of `x` (N × d → N × d), or at one point (d → d). `mode` picks the
     /// push-forward: `tangent` (default), `variational`, `backward-jacobian` or `autograd`;
     /// all agree to solver accuracy. `precision="f32"` solves in f32 (`tangent` mode only;
-    /// no learned speed, fixed steps): 1.8–2.3 × as fast, within about 1e-6 relative, for
-    /// dense grids such as plots.
+    /// no learned speed, fixed steps): 1.8–2.3 × as fast, within about 1e-6 of the largest
+    /// |f| (up to 1e-4 where a trained flow is stiff), for dense grids such as plots.
     #[pyo3(signature = (x, mode = "tangent", precision = "f64"))]
     fn velocity<'py>(
         &self,
