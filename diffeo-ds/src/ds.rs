@@ -13,8 +13,8 @@ use crate::speed::{check_speed_network, speeds_into};
 use crate::tape_flow::{TangentPass, fixed_scheme};
 use crate::train::Precision;
 use crate::{DsError, autograd};
+use neural_field::Network;
 use neural_field::dense::Lu;
-use neural_field::{Network, Real};
 
 /// How the push-forward term J_1(y) f0(y) is computed. All four agree to solver accuracy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize, Deserialize, Default)]
@@ -458,13 +458,13 @@ impl DiffeoDs {
     pub fn velocities_in(&self, xs: &[f64], precision: Precision) -> Result<Vec<f64>, DsError> {
         match precision {
             Precision::F64 => self.velocities(xs, JacobianMode::Tangent),
-            Precision::F32 => self.velocities_on_tape::<f32>(xs),
+            Precision::F32 => self.velocities_f32(xs),
         }
     }
 
-    /// [`DiffeoDs::velocities_in`] on a tape of `T`.
-    fn velocities_on_tape<T: Real>(&self, xs: &[f64]) -> Result<Vec<f64>, DsError> {
-        Precision::of::<T>().check_system(self)?;
+    /// [`DiffeoDs::velocities_in`] on the f32 tape.
+    fn velocities_f32(&self, xs: &[f64]) -> Result<Vec<f64>, DsError> {
+        Precision::F32.check_system(self)?;
         let (tableau, steps) = fixed_scheme(&self.flow)?;
         let d = self.dim();
         check_batch(xs, d)?;
@@ -476,7 +476,7 @@ impl DiffeoDs {
         xs.par_chunks(chunk)
             .zip(out.par_chunks_mut(chunk))
             .for_each(|(x, o)| {
-                let pass = TangentPass::<T>::run(self, &tableau, steps, x, 0);
+                let pass = TangentPass::<f32>::run(self, &tableau, steps, x, 0);
                 o.copy_from_slice(pass.w1.as_slice());
             });
         check_finite(&out)?;

@@ -236,8 +236,8 @@ fn sweep_of_command(dir: &Path, command: &str, extra: &[&str]) -> Sweep {
 /// The ODE keys of every run in `results/` (flat TOML saved before the settings had sections,
 /// or sectioned) read as settings and match the key of the settings its command gives today
 /// (for a flat key, a sectioned key of another text), and `--resume` finds its trials in its
-/// archive; one setting more does not. The runs of a directory of several (`results/reproduction`) find
-/// theirs in its archive too.
+/// archive; one setting more does not. The runs of a directory of several
+/// (`results/reproduction`) find theirs in its archive too.
 #[test]
 fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
     use lasa_bench::compare::{MethodKind, same_settings, saved_ode_settings};
