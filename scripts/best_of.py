@@ -7,8 +7,6 @@ Attempt i of seed s is the single run from seed s + i * 1000003, so the kept att
 is the single trial with the smallest mean SEA (checked bit for bit against the tool on
 Sshape seed 0 with two attempts: `results/dev/attempts-2-area`, in git at 45285cd).
 
-    for d in sdsef-release reproduction; do
-        tar -xJf results/$d/trials.tar.xz -C results/$d; done      # the trials, from the archives
     python3 scripts/best_of.py results/sdsef-release results/reproduction/attempt-1 \
         results/reproduction/attempt-2
 
@@ -20,9 +18,11 @@ A,B,...` restricts both to a subset (the development shapes, say). Standard libr
 """
 
 import argparse
+import functools
 import json
 import statistics
 import sys
+import tarfile
 from pathlib import Path
 
 STRIDE = 1_000_003
@@ -35,13 +35,35 @@ SHAPES = (
 METRICS = ("mse", "sea", "dtw")
 
 
+@functools.cache
+def archived(archive):
+    """The JSON files in the archive `archive` by member path (empty when there is none)."""
+    if not archive.exists():
+        return {}
+    with tarfile.open(archive, "r:xz") as tar:
+        return {
+            m.name: tar.extractfile(m).read()
+            for m in tar.getmembers()
+            if m.isfile() and m.name.endswith(".json")
+        }
+
+
 def trial(directory, method, shape, seed, protocol="reproduction"):
     """Mean over the scored demonstrations of each metric and the fit time, or None when not
-    saved."""
-    path = Path(directory) / "trials" / f"{protocol}-{method}-{shape}-seed{seed}.json"
-    if not path.exists():
-        return None
-    saved = json.loads(path.read_text())
+    saved. Read from `directory/trials/`, or else from the archive `trials.tar.xz` of the
+    directory or of its parent (a multi-run directory's archive holds `RUN/trials/`)."""
+    directory = Path(directory).resolve()
+    name = f"{protocol}-{method}-{shape}-seed{seed}.json"
+    path = directory / "trials" / name
+    if path.exists():
+        saved = json.loads(path.read_text())
+    else:
+        places = [(directory, f"trials/{name}"), (directory.parent, f"{directory.name}/trials/{name}")]
+        found = [archived(d / "trials.tar.xz").get(member) for d, member in places]
+        found = [f for f in found if f is not None]
+        if not found:
+            return None
+        saved = json.loads(found[0])
     per_demo = saved["per_demo"]
     row = {m: sum(d[m] for d in per_demo) / len(per_demo) for m in METRICS}
     row["fit_seconds"] = saved.get("fit_seconds", 0.0)
@@ -50,6 +72,18 @@ def trial(directory, method, shape, seed, protocol="reproduction"):
 
 def mean(rows, metric):
     return sum(r[metric] for r in rows) / len(rows)
+
+
+def versus(ours, theirs):
+    """Per-shape values against the baseline's: the means, the ratio of the means, on how many
+    shapes ours is lower, and the median of the per-shape ratios."""
+    n = len(ours)
+    lower = sum(o < t for o, t in zip(ours, theirs))
+    median = statistics.median(o / t for o, t in zip(ours, theirs))
+    return (
+        f"{sum(ours) / n:.3e} against {sum(theirs) / n:.3e} ({sum(ours) / sum(theirs):.3f} x), "
+        f"lower on {lower}/{n}, median ratio {median:.2f}"
+    )
 
 
 def load(baseline, attempt_dirs, shapes):
@@ -78,18 +112,11 @@ def summary(table, k):
     def chosen(runs):
         return [r for rr in runs for r in rr] if k == 1 else kept(runs, k)
 
-    n = len(table)
     lines = []
     for metric in METRICS:
         ours = [mean(chosen(runs), metric) for _, _, runs in table]
         theirs = [base[metric] for _, base, _ in table]
-        ratio = sum(ours) / sum(theirs)
-        lower = sum(o < t for o, t in zip(ours, theirs))
-        median = statistics.median(o / t for o, t in zip(ours, theirs))
-        lines.append(
-            f"{metric}: {sum(ours) / n:.3e} against {sum(theirs) / n:.3e} ({ratio:.3f} x), "
-            f"lower on {lower}/{n}, median ratio {median:.2f}"
-        )
+        lines.append(f"{metric}: {versus(ours, theirs)}")
     if k > 1:
         # Every combination of seeds is a separate realisation: ratio per seed index.
         per_seed = []

@@ -30,6 +30,19 @@ pub use crate::trial::{
     MethodRun, Trial, load_trial, same_settings, saved_ode_settings, trial_from_json, trial_key,
 };
 
+/// A fit stopped by the stop flag (Ctrl-C) before its last step: not a finished trial, so
+/// nothing is saved for it and `--resume` runs the job again.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("interrupted after {done} of {total} training {unit} (not saved)")]
+pub struct Interrupted {
+    /// Steps (or epochs) run.
+    pub done: usize,
+    /// Steps (or epochs) the settings ask for.
+    pub total: usize,
+    /// What a step is called for the method: `steps` or `epochs`.
+    pub unit: &'static str,
+}
+
 /// A method of the comparison.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum MethodKind {
@@ -561,11 +574,12 @@ fn fit_ode(input: &FitInput<'_>) -> Result<Fitted> {
     // A stopped training is not a finished trial: scoring and saving it would let a
     // resumed benchmark reuse a model trained for fewer steps than its settings say.
     if report.interrupted() {
-        bail!(
-            "interrupted after {} of {} training steps (not saved)",
-            report.iterations_run,
-            ode.optimiser.iterations
-        );
+        return Err(Interrupted {
+            done: report.iterations_run,
+            total: ode.optimiser.iterations,
+            unit: "steps",
+        }
+        .into());
     }
     let fit_seconds = started.elapsed().as_secs_f64();
     let repros = input
@@ -611,11 +625,12 @@ fn fit_sdsef(input: &FitInput<'_>, release: bool) -> Result<Fitted> {
         .context("training SDS-EF")?;
     // As for the ODE method: a stopped fit is not saved as a finished trial.
     if report.interrupted() {
-        bail!(
-            "interrupted after {} of {} training epochs (not saved)",
-            report.iterations_run,
-            config.epochs
-        );
+        return Err(Interrupted {
+            done: report.iterations_run,
+            total: config.epochs,
+            unit: "epochs",
+        }
+        .into());
     }
     let fit_seconds = started.elapsed().as_secs_f64();
     let repros = input

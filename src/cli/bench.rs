@@ -6,7 +6,7 @@ use std::sync::Mutex;
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use lasa_bench::compare::{BenchShape, Job, Trial};
+use lasa_bench::compare::{BenchShape, Interrupted, Job, Trial};
 use lasa_bench::sweep::{Sweep, SweepArgs};
 use learn::progress;
 use rayon::prelude::*;
@@ -34,7 +34,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let total = jobs.len();
     let done = Mutex::new(0usize);
     let start = Instant::now();
-    // Per job: the trial, or (report-only) the job with no saved trial, or an error.
+    // Per job: the trial, or the job with no saved trial (report-only, or stopped by Ctrl-C),
+    // or an error.
     let results: Vec<Result<std::result::Result<Trial, Job>>> = jobs
         .par_iter()
         .map(|job| {
@@ -45,11 +46,15 @@ pub fn run(args: &SweepArgs) -> Result<()> {
                 .flatten();
             let trial = match found {
                 Some(trial) => trial,
-                None if args.report_only => return Ok(Err(*job)),
-                None if progress::interrupted() => bail!("interrupted"),
+                None if args.report_only || progress::interrupted() => return Ok(Err(*job)),
                 None => {
                     let bench = bench_of(job).context("a shape outside the sweep")?;
-                    sweep.run_job(job, bench, &progress::interrupted)?
+                    match sweep.run_job(job, bench, &progress::interrupted) {
+                        Ok(trial) => trial,
+                        // Stopped by Ctrl-C: not run, like the jobs that had not started.
+                        Err(e) if e.is::<Interrupted>() => return Ok(Err(*job)),
+                        Err(e) => return Err(e),
+                    }
                 }
             };
             let mut d = done.lock().unwrap_or_else(|e| e.into_inner());
@@ -74,6 +79,19 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let md = sweep.write_report(&trials, &failures, &not_run, wall)?;
     out!("{md}")?;
     outln!("wrote {}", args.out.display())?;
+    if progress::interrupted() {
+        bail!(
+            "interrupted: {} of {total} jobs have a saved trial, {} not run{}; `--resume` goes on \
+             from the saved ones",
+            trials.len(),
+            not_run.len(),
+            if failures.is_empty() {
+                String::new()
+            } else {
+                format!(", {} failed: {}", failures.len(), failures.join("; "))
+            }
+        );
+    }
     if !failures.is_empty() {
         bail!(
             "{} of {total} jobs failed (the tables hold the others): {}",

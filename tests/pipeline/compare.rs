@@ -590,6 +590,68 @@ fn an_interrupted_sdsef_training_is_not_a_finished_trial() {
     }
 }
 
+/// Ctrl-C stops `lasa-bench` with the count of saved and unrun jobs, not one "failed" per job:
+/// the stopped ODE job saves nothing, the table lists it as not run, and the exit status is 130.
+#[test]
+fn ctrl_c_stops_lasa_bench_with_the_jobs_not_run() {
+    let dir = scratch("bench-ctrlc");
+    let child = crate::odemorph()
+        .args([
+            "lasa-bench",
+            "--shapes",
+            "Line",
+            "--methods",
+            "ode,dmp",
+            "--protocols",
+            "reproduction",
+            "--iters",
+            "1000000",
+            "--layers",
+            "1",
+            "--width",
+            "8",
+            "--steps",
+            "2",
+            "--threads",
+            "1",
+            "--out",
+        ])
+        .arg(&dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // config.toml is written after the handler is installed and before any job starts.
+    let t0 = std::time::Instant::now();
+    while !dir.join("config.toml").exists() {
+        assert!(t0.elapsed().as_secs() < 30, "lasa-bench never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(std::time::Duration::from_millis(1000));
+    let status = std::process::Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{err}");
+    assert!(!err.contains("failed"), "{err}");
+    let saved = std::fs::read_dir(dir.join("trials")).map_or(0, |d| d.count());
+    assert!(
+        !dir.join("trials/reproduction-ode-Line-seed0.json").exists(),
+        "{err}"
+    );
+    let expected = format!(
+        "interrupted: {saved} of 2 jobs have a saved trial, {} not run;",
+        2 - saved
+    );
+    assert!(err.contains(&expected), "{err}");
+    let table = std::fs::read_to_string(dir.join("table.md")).unwrap();
+    assert!(table.contains("No saved trial"), "{table}");
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 #[test]
 fn a_trial_saved_before_a_key_existed_counts_as_what_ran_then() {
     // Saved on 2026-12-18 with the settings of then (one attempt, no path part), in results/compare3.
