@@ -418,14 +418,14 @@ fn sdsef_that_blows_up_keeps_its_best_parameters_and_says_so() {
     );
 }
 
-/// Runs `lasa-bench` on Line with tiny settings into `dir`, with `extra` flags.
-pub fn tiny_bench(dir: &std::path::Path, extra: &[&str]) {
-    let mut args = vec![
+/// The arguments of `lasa-bench` on Line with tiny settings and `iters` ODE steps.
+fn tiny_bench_args(iters: &str) -> Vec<&str> {
+    vec![
         "lasa-bench",
         "--shapes",
         "Line",
         "--iters",
-        "3",
+        iters,
         "--layers",
         "1",
         "--width",
@@ -434,9 +434,13 @@ pub fn tiny_bench(dir: &std::path::Path, extra: &[&str]) {
         "2",
         "--sdsef-epochs",
         "3",
-        "--out",
-        dir.to_str().unwrap(),
-    ];
+    ]
+}
+
+/// Runs `lasa-bench` on Line with tiny settings into `dir`, with `extra` flags.
+pub fn tiny_bench(dir: &std::path::Path, extra: &[&str]) {
+    let mut args = tiny_bench_args("3");
+    args.extend(["--out", dir.to_str().unwrap()]);
     args.extend_from_slice(extra);
     let out = run(&args);
     assert!(
@@ -595,45 +599,16 @@ fn an_interrupted_sdsef_training_is_not_a_finished_trial() {
 #[test]
 fn ctrl_c_stops_lasa_bench_with_the_jobs_not_run() {
     let dir = scratch("bench-ctrlc");
-    let child = crate::odemorph()
-        .args([
-            "lasa-bench",
-            "--shapes",
-            "Line",
-            "--methods",
-            "ode,dmp",
-            "--protocols",
-            "reproduction",
-            "--iters",
-            "1000000",
-            "--layers",
-            "1",
-            "--width",
-            "8",
-            "--steps",
-            "2",
-            "--threads",
-            "1",
-            "--out",
-        ])
-        .arg(&dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // config.toml is written after the handler is installed and before any job starts.
-    let t0 = std::time::Instant::now();
-    while !dir.join("config.toml").exists() {
-        assert!(t0.elapsed().as_secs() < 30, "lasa-bench never started");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    std::thread::sleep(std::time::Duration::from_millis(1000));
-    let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+    let mut args = tiny_bench_args("1000000");
+    args.extend([
+        "--methods",
+        "ode,dmp",
+        "--protocols",
+        "reproduction",
+        "--threads",
+        "1",
+    ]);
+    let out = crate::interrupted_run(&args, &dir, std::time::Duration::from_millis(1000));
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(130), "{err}");
     assert!(!err.contains("failed"), "{err}");

@@ -37,6 +37,31 @@ pub fn run(args: &[&str]) -> Output {
     odemorph().args(args).output().expect("the binary runs")
 }
 
+/// Runs the binary with `args` and `--out dir`, and sends it SIGINT (Ctrl-C) `after` its
+/// `config.toml` appears (written once the Ctrl-C handler is installed, before any training).
+pub fn interrupted_run(args: &[&str], dir: &Path, after: std::time::Duration) -> Output {
+    let child = odemorph()
+        .args(args)
+        .arg("--out")
+        .arg(dir)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while !dir.join("config.toml").exists() {
+        assert!(t0.elapsed().as_secs() < 30, "{args:?} never started");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    std::thread::sleep(after);
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    child.wait_with_output().unwrap()
+}
+
 /// The arguments of the shared short training run.
 pub const TRAIN_ARGS: [&str; 8] = [
     "train",

@@ -193,8 +193,8 @@ fn field_prints_json_and_vanishes_at_the_target() {
 #[test]
 fn ctrl_c_stops_training_and_saves_the_best_model() {
     let dir = scratch("ctrlc");
-    let child = odemorph()
-        .args([
+    let out = crate::interrupted_run(
+        &[
             "train",
             "--shape",
             "Line",
@@ -202,26 +202,10 @@ fn ctrl_c_stops_training_and_saves_the_best_model() {
             "100000",
             "--attempts",
             "1",
-            "--out",
-        ])
-        .arg(&dir)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    // config.toml is written after the handler is installed and before training starts.
-    let t0 = std::time::Instant::now();
-    while !dir.join("config.toml").exists() {
-        assert!(t0.elapsed().as_secs() < 30, "train never started");
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
-    std::thread::sleep(std::time::Duration::from_millis(500));
-    let status = std::process::Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let out = child.wait_with_output().unwrap();
+        ],
+        &dir,
+        std::time::Duration::from_millis(500),
+    );
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(out.status.success(), "{err}");
     assert!(err.contains("interrupted after"), "{err}");
