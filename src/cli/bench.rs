@@ -79,7 +79,8 @@ pub fn run(args: &SweepArgs) -> Result<()> {
     let md = sweep.write_report(&trials, &failures, &not_run, wall)?;
     out!("{md}")?;
     outln!("wrote {}", args.out.display())?;
-    if progress::interrupted() {
+    // A Ctrl-C that came after the last job changes nothing.
+    if progress::interrupted() && !not_run.is_empty() {
         bail!(
             "interrupted: {} of {total} jobs have a saved trial, {} not run{}; `--resume` goes on \
              from the saved ones",
