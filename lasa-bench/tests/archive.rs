@@ -269,7 +269,7 @@ fn the_saved_runs_keys_read_as_the_settings_of_their_commands() {
                 .find(|j| j.method == MethodKind::Ode)
                 .unwrap();
             let key = sweep.trial_key(&job);
-            let changed = sweep_of_command(&dir, command, &["--iters=1201"]);
+            let changed = sweep_of_command(&dir, command, &["--grad-clip=9.5"]);
             for saved in keys {
                 let saved = saved.as_str().unwrap();
                 let (_, own) = saved.split_once("; ").unwrap();
