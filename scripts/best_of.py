@@ -59,11 +59,10 @@ def trial(directory, method, shape, seed, protocol="reproduction"):
         saved = json.loads(path.read_text())
     else:
         places = [(directory, f"trials/{name}"), (directory.parent, f"{directory.name}/trials/{name}")]
-        found = [archived(d / "trials.tar.xz").get(member) for d, member in places]
-        found = [f for f in found if f is not None]
-        if not found:
+        found = next((a[m] for d, m in places if m in (a := archived(d / "trials.tar.xz"))), None)
+        if found is None:
             return None
-        saved = json.loads(found[0])
+        saved = json.loads(found)
     per_demo = saved["per_demo"]
     row = {m: sum(d[m] for d in per_demo) / len(per_demo) for m in METRICS}
     row["fit_seconds"] = saved.get("fit_seconds", 0.0)
